@@ -238,6 +238,8 @@ def verify(instance: Instance, raw: RawResult, backend: str, solver: str, elapse
         bound = cost if bound is None else bound
     if bound is not None and cost is not None and bound > cost + COST_ATOL + 1e-9 * abs(cost):
         raise VerificationError(f"{who} claims a lower bound {bound} above its own route's cost {cost}")
+    if bound is not None and cost is not None:
+        bound = min(bound, cost)  # above it only by the float noise of a reduction's inverse
     return Solution.of_plan(
         instance, plan if raw.status.has_route else None,
         backend=backend, solver=solver, status=raw.status, cost=cost, bound=bound,

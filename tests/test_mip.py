@@ -249,10 +249,10 @@ def test_time_out_on_a_sparse_instance_still_reports_a_route():
 
 
 def test_time_limit_holds_on_a_hard_instance(tsplib_dir):
-    """Tests that a 2 s limit on kroA150 (minutes to prove) returns a route within 2.2 s + 0.5 s."""
+    """Tests that a 2 s limit on kroA200 (8 s to prove) returns a route within 2.2 s + 0.5 s."""
     from routec.dsl.tsplib import load_tsplib
 
-    inst = lower(load_tsplib(tsplib_dir / "kroA150.tsp"))
+    inst = lower(load_tsplib(tsplib_dir / "kroA200.tsp"))
     t0 = time.perf_counter()
     got = solve(inst, "mip:highs", time_limit=2)
     assert time.perf_counter() - t0 < 2.2 + 0.5
@@ -264,7 +264,7 @@ def test_ctrl_c_prints_the_best_route_so_far(tsplib_dir):
     """Tests that Ctrl-C 3 s into a long mip:highs solve prints a verified route, status feasible, exit 130."""
     from routec.dsl.tsplib import load_tsplib
 
-    path = tsplib_dir / "kroA150.tsp"
+    path = tsplib_dir / "kroA200.tsp"  # 8 s to prove
     run = interrupt_solve(path, "mip:highs", after_s=3, time_limit=120)
     data = run.data
     assert run.returncode == 130 and "Traceback" not in run.stderr and "best found so far" in run.stderr

@@ -39,7 +39,8 @@ def serves(f: Formulation) -> bool:
     return max(f.col_upper[: f.num_route]) <= 1.0
 
 
-def blossom_cuts(f: Formulation, x: np.ndarray, limit: int = 200) -> list[tuple[np.ndarray, np.ndarray, float, float]]:
+def blossom_cuts(f: Formulation, x: np.ndarray, limit: int = 200,
+                 flow: bool = True) -> list[tuple[np.ndarray, np.ndarray, float, float]]:
     """Violated blossom inequalities at the LP point ``x``, as rows (index, value, lower, upper).
 
     The component handles first; only when none of them is violated, the minimum-cut sides
@@ -51,7 +52,8 @@ def blossom_cuts(f: Formulation, x: np.ndarray, limit: int = 200) -> list[tuple[
     frac = (xs > EPS) & (xs < 1 - EPS)
     if not frac.any():
         return []
-    for handles in (_component_handles(f, xs), _flow_handles(f, xs, frac)):
+    families = (_component_handles(f, xs), _flow_handles(f, xs, frac)) if flow else (_component_handles(f, xs),)
+    for handles in families:
         cuts = []
         for handle in handles:
             cut = _best_teeth(f, xs, handle)

@@ -19,6 +19,7 @@ from routec.compiler.interrupt import stop_requested
 from routec.compiler.threads import solver_threads
 
 from .combs import blossom_cuts
+from .combs import serves as blossoms_serve
 from .cutpool import CutRows
 from .incumbent import Incumbent
 from .model import Formulation, cycles, dfj_cut, fractional_cut_sets, subtour_cuts, tour_order
@@ -113,6 +114,8 @@ def solve_highs(
     MS = highspy.HighsModelStatus
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + time_limit
+    if incumbent is not None and takes_tree(f):
+        return _solve_tree(f, deadline, incumbent, t0)
     h = highs_model(f)
     if seed is not None:
         h.setOptionValue("random_seed", int(seed))
@@ -198,6 +201,39 @@ def solve_highs(
         if incumbent.proven_by(bound):
             return Outcome("optimal", best, min(bound, incumbent.cost), _info(t0, rounds, cuts, incumbent))
     return Outcome("feasible" if best else "unknown", best, _finite(bound), _info(t0, rounds, cuts, incumbent, reason, fixed))
+
+
+#: Up to this many model nodes, undirected tours go to our branch and cut (branch_cut.py) instead
+#: of HiGHS' MIP rounds. Measured (bench/RESULTS.md): TSPLIB kroA200 21 s → 8 s, rat195 18 → 9 s,
+#: si175 8.7 → 4–6 s; above it the rounds reach the better bound in a minute (panel1000).
+TREE_MAX_NODES = 600
+
+
+def takes_tree(f: Formulation) -> bool:
+    """True when ``f`` is the plain undirected tour model (degree rows only) the tree is built for."""
+    return (f.subtour == "dfj" and not f.directed and f.num_nodes <= TREE_MAX_NODES and blossoms_serve(f)
+            and f.num_cols == f.num_route and f.num_rows == f.num_nodes)
+
+
+def _solve_tree(f: Formulation, deadline: float | None, incumbent: Incumbent, t0: float) -> Outcome:
+    """Our branch and cut (subtours and blossoms at every node) from the model's bounds."""
+    from .branch_cut import BranchAndCut
+
+    tree = BranchAndCut(f, np.asarray(f.col_lower), np.asarray(f.col_upper), [], [], incumbent, deadline)
+    res = tree.run(-np.inf)
+    info = {"solve_s": round(time.perf_counter() - t0, 6), "model": "branch and cut", "nodes": res.nodes,
+            "cuts": res.cuts, "fixed_by_reduced_cost": res.fixed, "heuristic_routes": incumbent.improvements,
+            **{k: v for k, v in res.info.items() if k != "root_bound"}}
+    if np.isfinite(res.info["root_bound"]):
+        info["root_bound"] = float(res.info["root_bound"])
+    if res.proven:
+        if incumbent.order is None:  # no open node and no route: no route exists
+            return Outcome("infeasible", bound=np.inf, info=info)
+        return Outcome("optimal", incumbent.order, min(res.bound, incumbent.cost), info)
+    info["reason"] = res.reason
+    if incumbent.proven_by(res.bound):
+        return Outcome("optimal", incumbent.order, min(res.bound, incumbent.cost), info)
+    return Outcome("feasible" if incumbent.order else "unknown", incumbent.order, _finite(res.bound), info)
 
 
 def _run_checked(h, f: Formulation, start: np.ndarray | None) -> None:
