@@ -100,3 +100,27 @@ def test_a_sparse_graph_without_a_tour_is_proven_to_have_none():
     assert res.proven and best.order is None
     got = solve(inst, "mip:highs", static_check=False)
     assert got.status is Status.INFEASIBLE
+
+
+def test_the_root_dive_hands_integer_points_of_the_cut_relaxation():
+    """Tests CoreLP.run_as_mip: each point it reports is integral on the degree rows (a 2-matching)."""
+    from routec.backends.mip.core import CoreLP
+
+    f = mip_model.build(_dense(30, seed=5), "dfj")
+    lp = CoreLP(f, np.asarray(f.col_lower, float), np.asarray(f.col_upper, float), [], [])
+    points = []
+    lp.run_as_mip(time.perf_counter() + 2.0, points.append)
+    assert points
+    for x in points:
+        assert len(mip_model.cycles(f, np.rint(x))) >= 1  # raises unless every degree is 2
+        assert np.allclose(x, np.rint(x), atol=1e-6)
+
+
+def test_polish_improves_a_poor_route_with_the_large_search():
+    """Tests Incumbent.polish: from the identity order of 60 random points it finds a cheaper route."""
+    inst = _dense(60, seed=6)
+    best = Incumbent(mip_model.build(inst, "dfj"))
+    assert best.offer(list(range(60)))
+    before = best.cost
+    assert best.polish(time.perf_counter() + 1.0)
+    assert best.cost < 0.7 * before and inst.is_feasible(best.order)

@@ -29,7 +29,7 @@ from routec.compiler.interrupt import stop_requested
 
 from .combs import blossom_cuts
 from .core import CoreLP
-from .incumbent import Incumbent
+from .incumbent import KICK_MIN_ARCS_PER_NODE, Incumbent
 from .model import Formulation, _components, cycles, dfj_cut, fractional_cut_sets, subtour_cuts
 
 #: LP rounds at the root, and the tailing-off stop there: ``TAIL_ROUNDS`` LPs lifting the bound
@@ -51,6 +51,13 @@ SCORE_EPS = 1e-6
 #: Seconds the root may spend on flow-tree blossom handles (one Python max flow per node of each
 #: fractional component: rat195 spent 8 s there for a bound the tree reaches sooner).
 FLOW_SECONDS = 1.0
+#: The root's MIP dive (``_dive_for_routes``): when the incumbent is more than ``DIVE_GAP``
+#: (relative) above the root bound, for ``DIVE_SHARE`` of the time left, at most ``DIVE_SECONDS``.
+DIVE_GAP = 3e-4
+DIVE_SHARE = 0.25
+DIVE_SECONDS = 15.0
+#: The last share of the dive polishes its best route with the large tour search (search/large.py).
+POLISH_SHARE = 0.3
 #: At most this many (the most violated) rows join a tree node's LP per round.
 CUTS_PER_ROUND = 40
 #: The core LP is rebuilt when fewer than this share of its columns are still free.
@@ -219,7 +226,37 @@ class BranchAndCut:
         if root:
             self.root_bound = value
             self.lp.drop_slack()
+            self._dive_for_routes(value)
+            if self._pruned(value):
+                return []
         return self._branch(node, fixes, value, x)
+
+    def _dive_for_routes(self, root_value: float) -> None:
+        """A primal heuristic: HiGHS' MIP on the root's core LP for a few seconds, each integer point
+        it meets patched into a route and offered to the incumbent.
+
+        Why: on 1,000-node sparse panels the first route is 0.5 % above the optimum, far outside the
+        gap (0.04 %) at which reduced costs fix columns and nodes are pruned; the integer points of
+        the cut relaxation are 2-matchings a few subtours away from near-optimal tours (HiGHS' own
+        rounds got within 0.02 % that way). Only on sparse graphs (complete ones get iterated local
+        search on the first route, incumbent.py, and their root gap is no sign of a poor route)
+        and when the incumbent is that far off.
+        """
+        best, inst = self.best, self.f.instance
+        if len(inst.costs) > KICK_MIN_ARCS_PER_NODE * max(inst.n, 1):
+            return
+        if np.isfinite(best.cost) and best.cost - root_value <= DIVE_GAP * max(1.0, abs(best.cost)):
+            return
+        budget = DIVE_SHARE * (np.inf if self.deadline is None else self.deadline - time.perf_counter())
+        budget = min(budget, DIVE_SECONDS)
+        if budget <= 0.1:
+            return
+        until = time.perf_counter() + budget
+        before = best.cost
+        self.lp.run_as_mip(until - POLISH_SHARE * budget, lambda x: best.offer_solution(x, until))
+        if best.cost < before and best.order is not None:
+            best.polish(until)
+        self.fixed_at = np.inf  # a better incumbent: fix again
 
     def _separate(self, x: np.ndarray, root: bool) -> list:
         """Violated rows at ``x``: pooled ones, components, blossoms on component handles; at the

@@ -129,6 +129,28 @@ class CoreLP:
                 out.append(r)
         return out
 
+    def run_as_mip(self, until: float, on_point) -> None:
+        """HiGHS' MIP on a copy of this LP (every column integer) until ``until``; ``on_point(x)``
+        gets each integer point it finds, in formulation columns. The LP itself is untouched."""
+        import time
+
+        from .solvers import _stop_on_request, new_highs
+
+        lp = self.h.getLp()
+        lp.integrality_ = [self.highspy.HighsVarType.kInteger] * lp.num_col_
+        m = new_highs()
+        m.passModel(lp)
+        m.setOptionValue("time_limit", max(0.0, until - time.perf_counter()))
+        _stop_on_request(m)
+
+        def seen(e) -> None:
+            full = np.zeros(self.f.num_cols)
+            full[self.cols] = np.asarray(e.data_out.mip_solution)
+            on_point(full)
+
+        m.cbMipImprovingSolution += seen
+        m.run()
+
     # -------------------------------------------------------------------------------- columns
     def set_bounds(self, cols: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
         """Bounds of formulation columns; those outside the core are fixed at 0 and stay out."""

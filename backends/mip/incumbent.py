@@ -53,6 +53,7 @@ class Incumbent:
         self.cost = float("inf")
         self.offers = 0
         self.improvements = 0
+        self._values: tuple[list[int], np.ndarray | None] | None = None
 
     @cached_property
     def graph(self) -> heur.ModelGraph:
@@ -127,6 +128,22 @@ class Incumbent:
             self.kicked(until if improve_until is None else min(until, improve_until))
         return kept
 
+    def polish(self, deadline: float) -> bool:
+        """Improve the incumbent with the large search (2-opt / Or-opt on candidate lists, CP-SAT
+        windows) from it until ``deadline``; undirected views only. True when it got cheaper."""
+        from routec.compiler.interrupt import stop_requested
+
+        from ..search.graph import cycle_view
+        from ..search.large import search_route
+
+        view = cycle_view(self.form.instance)
+        if view is None or self.order is None or time.perf_counter() >= deadline:
+            return False
+        before = self.cost
+        search_route(self.form.instance, deadline, stop=stop_requested, view=view, on_improve=self.offer,
+                     initial=self.order)
+        return self.cost < before
+
     def kicked(self, deadline: float) -> bool:
         """Improve the incumbent by iterated local search (kicks, then 2-opt / Or-opt) to ``deadline``.
 
@@ -152,7 +169,14 @@ class Incumbent:
 
     def values(self) -> np.ndarray | None:
         """Route-variable values of the incumbent (a MIP start), or None without one."""
-        return None if self.order is None else route_values(self.form, self.order)
+        if self.order is None:
+            return None
+        if self._values is None or self._values[0] is not self.order:  # built once per route
+            values = route_values(self.form, self.order)
+            if values is not None:
+                values.flags.writeable = False  # shared by every caller
+            self._values = (self.order, values)
+        return self._values[1]
 
     def proven_by(self, bound: float | None) -> bool:
         """True when ``bound`` (a proven lower bound) meets the incumbent's cost: it is optimal."""
