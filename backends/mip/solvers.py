@@ -204,8 +204,9 @@ def solve_highs(
 
 
 #: Up to this many model nodes, undirected tours go to our branch and cut (branch_cut.py) instead
-#: of HiGHS' MIP rounds. Measured (bench/RESULTS.md): TSPLIB kroA200 21 s → 8 s, rat195 18 → 9 s,
-#: si175 8.7 → 4–6 s; above it the rounds reach the better bound in a minute (panel1000).
+#: of HiGHS' MIP rounds. Measured (bench/RESULTS.md, "branch and cut"): TSPLIB rat195 18.4 → 9.0 s,
+#: kroA200 21.1 → 7.9 s, panel500 38 → 30–36 s; at 1,000 nodes the rounds end a minute with the
+#: better route on the generated panels and prove ico1000 as fast (23–35 s against 26 s).
 TREE_MAX_NODES = 600
 
 
