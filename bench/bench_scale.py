@@ -47,6 +47,7 @@ class Case:
 
 
 CASES = (
+    Case("panel500", "generate", 500, 1250, "panel", ortools_seconds=10.0, default=False),
     Case("panel1000", "generate", 1000, 2500, "panel", ortools_seconds=10.0),
     Case("blob1000", "generate", 1000, 2500, "blob", ortools_seconds=10.0),
     # More of the same kind (sparse 1,000-viewpoint problems), not in the default run: --only NAME…
@@ -135,11 +136,17 @@ def _cpu_of_children() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def run_isolated(path: Path, backend: str, seconds: float) -> dict:
+#: The anchor of ``--mip-anchor``: mip:highs with routec's branch and cut off, i.e. HiGHS' MIP in
+#: rounds — the path every tour took before the tree (backends/mip/solvers.py).
+ROUNDS_ENV = {"ROUTEC_MIP_TREE_NODES": "0"}
+
+
+def run_isolated(path: Path, backend: str, seconds: float, env: dict | None = None) -> dict:
     """``solve`` inside a fresh helper process, so that its peak memory is its own."""
     code = (f"import json,sys; sys.path.insert(0, {str(HERE)!r}); import bench_scale as b; "
             f"print(json.dumps(b.solve(__import__('pathlib').Path({str(path)!r}), {backend!r}, {seconds!r})))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False,
+                         env={**os.environ, **(env or {})})
     try:
         return json.loads(out.stdout.strip().splitlines()[-1])
     except (json.JSONDecodeError, IndexError):
@@ -166,6 +173,8 @@ def row(case: Case, path: Path, args) -> dict:
     out["ortools"] = run_isolated(path, "ortools", case.ortools_seconds)
     if not args.no_mip:
         out["mip"] = run_isolated(path, "mip:highs", args.mip_seconds)
+        if args.mip_anchor:
+            out["rounds"] = run_isolated(path, "mip:highs", args.mip_seconds, ROUNDS_ENV)
     return out
 
 
@@ -182,6 +191,13 @@ def table(rows: list[dict]) -> str:
             f"| {fmt(ot.get('cost'))} | {fmt(ot.get('wall_s'), 1)} ({fmt(limit, 0)}) | {fmt(ratio, 4)} "
             f"| {mp.get('status', '–')} | {fmt(mp.get('gap'), 5)} | {fmt(mp.get('wall_s'), 1)} ({fmt(mp.get('cpu_s'), 1)}) "
             f"| {fmt(ot.get('peak_mib'), 0)} / {fmt(mp.get('peak_mib'), 0)} |")
+        if "rounds" in r:
+            rd = r["rounds"]
+            lines[-1] += (f" {rd.get('status', '–')} {fmt(rd.get('cost'), 5)}, gap {fmt(rd.get('gap'), 5)}, "
+                          f"{fmt(rd.get('wall_s'), 1)} s |")
+    if any("rounds" in r for r in rows):
+        lines[0] += " mip:highs rounds (anchor): status, cost, gap, s |"
+        lines[1] += "---|"
     return "\n".join(lines)
 
 
@@ -207,6 +223,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-lkh", action="store_true")
     p.add_argument("--no-mip", action="store_true")
     p.add_argument("--append", metavar="RESULTS.md", default=None, help="append the table as a section")
+    p.add_argument("--mip-anchor", action="store_true",
+                   help="also run mip:highs with the branch and cut off (HiGHS' MIP rounds), in the same run")
     p.add_argument("--tsplib", action="store_true",
                    help="instead: mip:highs on every ../shared/data/tsplib instance up to 200 nodes")
     args = p.parse_args(argv)
@@ -245,6 +263,8 @@ def tsplib_table(args, argv) -> int:
 
     started = machine()
     lines = ["| instance | nodes | mip:highs status | cost | s wall (cpu) | gap |", "|---|---|---|---|---|---|"]
+    if args.mip_anchor:
+        lines = [lines[0] + " rounds status | rounds s wall (cpu) | rounds / tree |", lines[1] + "---|---|---|"]
     slow = []
     for path in sorted((SHARED / "tsplib").glob("*.tsp")):
         n = len(load(path).nodes)
@@ -255,6 +275,10 @@ def tsplib_table(args, argv) -> int:
             slow.append(path.stem)
         lines.append(f"| {path.stem} | {n} | {r.get('status')} | {fmt(r.get('cost'))} | {fmt(r.get('wall_s'), 1)} ({fmt(r.get('cpu_s'), 1)}) "
                      f"| {fmt(r.get('gap'), 5)} |")
+        if args.mip_anchor:
+            a = run_isolated(path, "mip:highs", args.mip_seconds, ROUNDS_ENV)
+            ratio = a["wall_s"] / r["wall_s"] if a.get("wall_s") and r.get("wall_s") else None
+            lines[-1] += f" {a.get('status')} | {fmt(a.get('wall_s'), 1)} ({fmt(a.get('cpu_s'), 1)}) | {fmt(ratio, 2)} |"
         print(lines[-1], flush=True)
     summary = f"{len(lines) - 2 - len(slow)} of {len(lines) - 2} proven within {args.mip_seconds:g} s" + (
         f"; not proven: {', '.join(slow)}" if slow else "")

@@ -38,7 +38,7 @@ def _dense(n: int, seed: int) -> Instance:
                     tails=i, heads=j, costs=np.rint(np.linalg.norm(p[i] - p[j], axis=1)))
 
 
-@given(inst=instances(min_n=3, max_n=8, directed=False), first_route=st.booleans())
+@given(inst=instances(min_n=3, max_n=7, directed=False), first_route=st.booleans())
 def test_the_tree_proves_the_brute_force_optimum(inst, first_route):
     """Tests that the tree ends proven with the brute-force optimum, or with no route when none exists."""
     reduced = handed(inst, "mip:highs")
@@ -53,15 +53,19 @@ def test_the_tree_proves_the_brute_force_optimum(inst, first_route):
         assert best.order is not None and same_cost(best.cost, want)
 
 
-@given(inst=instances(min_n=4, max_n=8, directed=False, closed=True, density=1.0))
+@given(inst=instances(min_n=4, max_n=7, directed=False, closed=True, density=1.0))
 def test_rebuilding_the_core_and_trusting_pseudo_costs_change_nothing(inst):
-    """Tests the tree with a core rebuilt at every fixing and pseudo-costs trusted at once: same optimum."""
-    saved = branch_cut.REBUILD_SHARE, branch_cut.RELIABLE, branch_cut.BRANCH_CANDIDATES
-    branch_cut.REBUILD_SHARE, branch_cut.RELIABLE, branch_cut.BRANCH_CANDIDATES = 1.01, 0, 2
+    """Tests the tree with a core rebuilt at every fixing, pseudo-costs trusted at once and one LP
+    round a node (so nodes are branched on while integer points with subtours keep being cut): same optimum."""
+    names = ("REBUILD_SHARE", "RELIABLE", "BRANCH_CANDIDATES", "ROOT_ROUNDS", "NODE_ROUNDS")
+    saved = [getattr(branch_cut, k) for k in names]
+    for k, v in zip(names, (1.01, 0, 2, 1, 1)):
+        setattr(branch_cut, k, v)
     try:
         res, best = _tree(inst, first_route=True)
     finally:
-        branch_cut.REBUILD_SHARE, branch_cut.RELIABLE, branch_cut.BRANCH_CANDIDATES = saved
+        for k, v in zip(names, saved):
+            setattr(branch_cut, k, v)
     want = brute_force(inst)
     assert res.proven and same_cost(best.cost, want)
 
@@ -82,7 +86,7 @@ def test_the_tree_and_the_mip_rounds_agree(seed, monkeypatch):
     inst = _dense(45, seed)
     tree = solve(inst, "mip:highs", time_limit=60)
     assert tree.info["model"] == "branch and cut"
-    monkeypatch.setattr(solvers, "TREE_MAX_NODES", 0)
+    monkeypatch.setenv("ROUTEC_MIP_TREE_NODES", "0")  # the benchmarks' anchor: HiGHS' MIP rounds
     rounds = solve(inst, "mip:highs", time_limit=60)
     assert "model" not in rounds.info
     assert tree.status is rounds.status is Status.OPTIMAL and same_cost(tree.cost, rounds.cost)

@@ -2,12 +2,13 @@
 
 Why not HiGHS' MIP: it has no lazy-constraint callback (HiGHS 1.16), so each of its rounds proves
 optimal a point that still holds subtours, and the next round starts again from scratch. On the
-1,000-node sparse panels a round is 20–40 s of branch and bound, and the root bound is already
-within half an edge of the optimum. Here the tree is ours: every node's LP is cut until it
-violates no subtour (components of the support graph, then minimum cuts) or found blossom, so an
-integer LP point is a tour, and the tree only has to close the small gap. HiGHS keeps one LP and
-its basis; a node is its branching fixings on top of the global column bounds, so moving between
-nodes is a bound change that the dual simplex takes from the current basis (hot start).
+1,000-node sparse panels a round is 20–40 s of branch and bound. Here the tree is ours: every
+node's LP is cut until it violates no subtour cut found (components of the support graph; at
+the root also minimum cuts) and no blossom found (component handles; at the root also flow-tree
+handles), and an integer LP point with subtours is always cut again, so a node is closed by an
+integer point only when that point is a tour. One HiGHS LP (the core, core.py) serves the whole
+tree; a node is its fixings on top of the global column bounds, so moving between nodes is a
+bound change that the dual simplex takes from the current basis (hot start).
 
 The proof: every row is valid for every route (DFJ and blossoms), so each node's LP value bounds
 the routes of its subtree; a subtree is dropped only when that bound reaches the incumbent (or
@@ -186,7 +187,8 @@ class BranchAndCut:
         fixes = dict(node.fixes)
         history: list[float] = []
         x = None
-        for _ in range(ROOT_ROUNDS if root else NODE_ROUNDS):
+        rounds, limit = 0, ROOT_ROUNDS if root else NODE_ROUNDS
+        while True:  # integer points with subtours are always cut again; fractional ones ``limit`` times
             self._maybe_rebuild()
             self._apply(fixes)
             state = self._solve_lp()
@@ -212,8 +214,9 @@ class BranchAndCut:
                     return []
                 self.cuts += self.lp.add(subtour_cuts(self.f, tours))
                 continue
+            rounds += 1
             tail, rise = (TAIL_ROUNDS, TAIL_RISE) if root else (1, NODE_TAIL)
-            if len(history) > tail and value - history[-1 - tail] <= rise * max(1.0, abs(value)):
+            if rounds >= limit or (len(history) > tail and value - history[-1 - tail] <= rise * max(1.0, abs(value))):
                 break
             new = self._separate(x, root)
             if not new:
@@ -221,8 +224,8 @@ class BranchAndCut:
             self.cuts += self.lp.add(new)
             if self._timed_out():
                 break
-        if x is None:
-            return None
+        if x is None or self._timed_out():
+            return None  # unfinished: the node goes back with its bound
         if root:
             self.root_bound = value
             self.lp.drop_slack()

@@ -207,12 +207,18 @@ def solve_highs(
 #: of HiGHS' MIP rounds. Measured (bench/RESULTS.md, "branch and cut"): TSPLIB rat195 18.4 → 9.0 s,
 #: kroA200 21.1 → 7.9 s, panel500 38 → 30–36 s; at 1,000 nodes the rounds end a minute with the
 #: better route on the generated panels and prove ico1000 as fast (23–35 s against 26 s).
+#: ``ROUTEC_MIP_TREE_NODES`` overrides it (0: always the rounds — the benchmarks' anchor).
 TREE_MAX_NODES = 600
+
+
+def tree_max_nodes() -> int:
+    raw = os.environ.get("ROUTEC_MIP_TREE_NODES", "").strip()
+    return int(raw) if raw.isdigit() else TREE_MAX_NODES
 
 
 def takes_tree(f: Formulation) -> bool:
     """True when ``f`` is the plain undirected tour model (degree rows only) the tree is built for."""
-    return (f.subtour == "dfj" and not f.directed and f.num_nodes <= TREE_MAX_NODES and blossoms_serve(f)
+    return (f.subtour == "dfj" and not f.directed and f.num_nodes <= tree_max_nodes() and blossoms_serve(f)
             and f.num_cols == f.num_route and f.num_rows == f.num_nodes)
 
 
