@@ -114,17 +114,18 @@ def test_the_same_seed_gives_the_same_answer(spec):
 
 
 def test_the_seed_reaches_highs(monkeypatch):
-    """Tests that seed= is HiGHS's random_seed option in the solve that runs."""
+    """Tests that seed= is HiGHS's random_seed option in every HiGHS model the solve makes (the
+    branch and cut's LP and root dive included)."""
     from routec.backends.mip import solvers
 
     made = []
-    real = solvers.highs_model
+    real = solvers.new_highs
 
-    def spy(f):
-        made.append(real(f))
+    def spy():
+        made.append(real())
         return made[-1]
 
-    monkeypatch.setattr(solvers, "highs_model", spy)
+    monkeypatch.setattr(solvers, "new_highs", spy)
     routec.solve(_generated(12, 24), "mip:highs", seed=1234)
     values = [h.getOptionValue("random_seed") for h in made]
     values = [v[1] if isinstance(v, tuple) else v for v in values]  # highspy ≥ 1.8 returns (status, value)

@@ -112,7 +112,7 @@ class BranchAndCut:
     """The tree over the core LP of ``f`` with the root's cut rows; ``run(root_bound)`` to the deadline."""
 
     def __init__(self, f: Formulation, lower: np.ndarray, upper: np.ndarray, rows: list, pool: list,
-                 incumbent: Incumbent, deadline: float | None):
+                 incumbent: Incumbent, deadline: float | None, seed: int | None = None):
         import highspy
 
         self.f, self.best, self.deadline = f, incumbent, deadline
@@ -127,7 +127,7 @@ class BranchAndCut:
         self.root_bound = -np.inf
         self.flow_seconds = 0.0
         self._fix_globally()
-        self.lp = CoreLP(f, self.lower, self.upper, rows, pool)
+        self.lp = CoreLP(f, self.lower, self.upper, rows, pool, seed)
         self.applied: dict[int, float] = {}
 
     @property

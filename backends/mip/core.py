@@ -25,8 +25,10 @@ VIOLATION = 1e-6
 class CoreLP:
     """The LP of ``f``'s degree rows and cut rows over the columns with upper bound > 0."""
 
-    def __init__(self, f: Formulation, lower: np.ndarray, upper: np.ndarray, rows: list[Row], pool: list[Row]):
+    def __init__(self, f: Formulation, lower: np.ndarray, upper: np.ndarray, rows: list[Row], pool: list[Row],
+                 seed: int | None = None):
         self.f = f
+        self.seed = seed
         self.lower, self.upper = lower, upper  # global bounds, formulation columns (shared, updated by the tree)
         self.active: list[Row] = list(rows)
         self.pool: dict[tuple[int, ...], Row] = {tuple(np.asarray(r[0]).tolist()): r for r in pool}
@@ -37,13 +39,13 @@ class CoreLP:
         """A fresh HiGHS LP over the columns not fixed at 0 (a cold start)."""
         import highspy
 
-        from .solvers import _stop_on_request, new_highs
+        from .solvers import _stop_on_request
 
         f = self.f
         self.cols = np.flatnonzero(self.upper > 0)
         self.pos = np.full(f.num_cols, -1, np.int64)
         self.pos[self.cols] = np.arange(len(self.cols))
-        h = new_highs()
+        h = self._new()
         h.setOptionValue("solve_relaxation", True)
         _stop_on_request(h)
         h.addVars(len(self.cols), self.lower[self.cols], self.upper[self.cols])
@@ -59,6 +61,14 @@ class CoreLP:
         self._add_to_lp(self.active)
         self.activity: np.ndarray | None = None
         self.highspy = highspy
+
+    def _new(self):
+        from .solvers import new_highs
+
+        h = new_highs()
+        if self.seed is not None:
+            h.setOptionValue("random_seed", int(self.seed))
+        return h
 
     def size(self) -> int:
         return len(self.cols)
@@ -134,11 +144,11 @@ class CoreLP:
         gets each integer point it finds, in formulation columns. The LP itself is untouched."""
         import time
 
-        from .solvers import _stop_on_request, new_highs
+        from .solvers import _stop_on_request
 
         lp = self.h.getLp()
         lp.integrality_ = [self.highspy.HighsVarType.kInteger] * lp.num_col_
-        m = new_highs()
+        m = self._new()
         m.passModel(lp)
         m.setOptionValue("time_limit", max(0.0, until - time.perf_counter()))
         _stop_on_request(m)

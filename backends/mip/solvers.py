@@ -115,7 +115,7 @@ def solve_highs(
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + time_limit
     if incumbent is not None and takes_tree(f):
-        return _solve_tree(f, deadline, incumbent, t0)
+        return _solve_tree(f, deadline, incumbent, t0, seed)
     h = highs_model(f)
     if seed is not None:
         h.setOptionValue("random_seed", int(seed))
@@ -222,11 +222,12 @@ def takes_tree(f: Formulation) -> bool:
             and f.num_cols == f.num_route and f.num_rows == f.num_nodes)
 
 
-def _solve_tree(f: Formulation, deadline: float | None, incumbent: Incumbent, t0: float) -> Outcome:
+def _solve_tree(f: Formulation, deadline: float | None, incumbent: Incumbent, t0: float,
+                seed: int | None = None) -> Outcome:
     """Our branch and cut (subtours and blossoms at every node) from the model's bounds."""
     from .branch_cut import BranchAndCut
 
-    tree = BranchAndCut(f, np.asarray(f.col_lower), np.asarray(f.col_upper), [], [], incumbent, deadline)
+    tree = BranchAndCut(f, np.asarray(f.col_lower), np.asarray(f.col_upper), [], [], incumbent, deadline, seed)
     res = tree.run(-np.inf)
     info = {"solve_s": round(time.perf_counter() - t0, 6), "model": "branch and cut", "nodes": res.nodes,
             "cuts": res.cuts, "fixed_by_reduced_cost": res.fixed, "heuristic_routes": incumbent.improvements,
