@@ -13,13 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .cutpool import CutRows, Row, add_rows
 from .model import Formulation
-
-Row = tuple[np.ndarray, np.ndarray, float, float]  # formulation columns, values, lower, upper
-#: A row is slack (may leave the LP) when its activity is this far inside its bounds …
-SLACK = 1e-6
-#: … and a pooled row comes back when a point violates it by more than this.
-VIOLATION = 1e-6
 
 
 class CoreLP:
@@ -30,18 +25,19 @@ class CoreLP:
         self.f = f
         self.seed = seed
         self.lower, self.upper = lower, upper  # global bounds, formulation columns (shared, updated by the tree)
-        self.active: list[Row] = list(rows)
-        self.pool: dict[tuple[int, ...], Row] = {tuple(np.asarray(r[0]).tolist()): r for r in pool}
+        self.rows: CutRows | None = None
+        self._pending = (list(rows), {tuple(np.asarray(r[0]).tolist()): r for r in pool})
         self.build()
 
     # ------------------------------------------------------------------------------- building
     def build(self) -> None:
-        """A fresh HiGHS LP over the columns not fixed at 0 (a cold start)."""
+        """A fresh HiGHS LP over the columns not fixed at 0 (a cold start); the cut rows carry over."""
         import highspy
 
         from .solvers import _stop_on_request
 
         f = self.f
+        active, pool = self._pending if self.rows is None else (self.rows.active, self.rows.pool)
         self.cols = np.flatnonzero(self.upper > 0)
         self.pos = np.full(f.num_cols, -1, np.int64)
         self.pos[self.cols] = np.arange(len(self.cols))
@@ -51,16 +47,15 @@ class CoreLP:
         h.addVars(len(self.cols), self.lower[self.cols], self.upper[self.cols])
         h.changeColsCost(len(self.cols), np.arange(len(self.cols), dtype=np.int32),
                          np.asarray(f.col_cost, float)[self.cols])
-        base = [(np.asarray(f.row_index[f.row_start[k]:f.row_start[k + 1]], np.int64),
-                 np.asarray(f.row_value[f.row_start[k]:f.row_start[k + 1]], float),
-                 f.row_lower[k], f.row_upper[k]) for k in range(f.num_rows)]
+        degree = [(np.asarray(f.row_index[f.row_start[k]:f.row_start[k + 1]], np.int64),
+                   np.asarray(f.row_value[f.row_start[k]:f.row_start[k + 1]], float),
+                   f.row_lower[k], f.row_upper[k]) for k in range(f.num_rows)]
+        add_rows(h, [self._translate(r) for r in degree])
         self.h = h
-        self.base = 0
-        self._add_to_lp(base)
-        self.base = f.num_rows
-        self._add_to_lp(self.active)
-        self.activity: np.ndarray | None = None
         self.highspy = highspy
+        self.rows = CutRows(h, f.num_rows, upper=lambda: self.upper, to_model=self._translate)
+        self.rows.add(list(active))
+        self.rows.pool.update(pool)
 
     def _new(self):
         from .solvers import new_highs
@@ -79,65 +74,19 @@ class CoreLP:
         on = p >= 0
         return p[on], np.asarray(val, float)[on], float(lo), float(hi)
 
-    def _add_to_lp(self, rows: list[Row]) -> None:
-        if not rows:
-            return
-        core = [self._translate(r) for r in rows]
-        starts = np.cumsum([0] + [len(r[0]) for r in core[:-1]]).astype(np.int32)
-        index = np.concatenate([r[0] for r in core]).astype(np.int32)
-        value = np.concatenate([r[1] for r in core])
-        self.h.addRows(len(core), np.array([r[2] for r in core]), np.array([r[3] for r in core]),
-                       len(index), starts, index, value)
-
     # ----------------------------------------------------------------------------------- rows
     def add(self, rows: list[Row]) -> int:
         """Add cut rows (formulation columns); entries of columns fixed at 0 globally drop out."""
-        if not rows:
-            return 0
-        kept = []
-        for idx, val, lo, hi in rows:
-            idx = np.asarray(idx, np.int64)
-            on = self.upper[idx] > 0
-            kept.append((idx[on], np.asarray(val, float)[on], float(lo), float(hi)))
-        self._add_to_lp(kept)
-        self.active.extend(kept)
-        for r in kept:
-            self.pool.pop(tuple(r[0].tolist()), None)
-        return len(kept)
+        return self.rows.add(rows)
 
     def note_lp(self) -> None:
-        self.activity = np.asarray(self.h.getSolution().row_value)[self.base:].copy()
+        self.rows.note_lp()
 
     def drop_slack(self) -> int:
-        """Move the cut rows slack at the last noted LP optimum to the pool; the count moved."""
-        if not self.active or self.activity is None:
-            return 0
-        seen = min(len(self.activity), len(self.active))
-        activity = np.concatenate([self.activity[:seen], np.full(len(self.active) - seen, np.nan)])
-        self.activity = None
-        lo = np.array([r[2] for r in self.active])
-        hi = np.array([r[3] for r in self.active])
-        with np.errstate(invalid="ignore"):
-            slack = np.minimum(activity - lo, hi - activity) > SLACK
-        gone = np.flatnonzero(slack)
-        if len(gone) == 0:
-            return 0
-        self.h.deleteRows(len(gone), (gone + self.base).astype(np.int32))
-        for k in gone.tolist():
-            r = self.active[k]
-            self.pool[tuple(r[0].tolist())] = r
-        self.active = [r for k, r in enumerate(self.active) if not slack[k]]
-        return len(gone)
+        return self.rows.drop_slack()
 
     def violated_in_pool(self, x: np.ndarray) -> list[Row]:
-        """The pooled rows that ``x`` (formulation columns) violates."""
-        out = []
-        for r in self.pool.values():
-            idx, val, lo, hi = r
-            a = float(np.dot(val, x[idx]))
-            if a < lo - VIOLATION or a > hi + VIOLATION:
-                out.append(r)
-        return out
+        return self.rows.violated_in_pool(x)
 
     def run_as_mip(self, until: float, on_point) -> None:
         """HiGHS' MIP on a copy of this LP (every column integer) until ``until``; ``on_point(x)``

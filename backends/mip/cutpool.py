@@ -13,6 +13,8 @@ an integer point of a round stay for good: dropped, they let the next round find
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 #: A row is slack (may leave the model) when its activity is this far inside its bounds.
@@ -24,11 +26,19 @@ Row = tuple[np.ndarray, np.ndarray, float, float]  # (column index, value, lower
 
 
 class CutRows:
-    """Rows ``base`` … of a highspy model, in the order added, and the pool of dropped ones."""
+    """Rows ``base`` … of a highspy model, in the order added, and the pool of dropped ones.
 
-    def __init__(self, h, base: int):
+    Rows are kept in the columns of the formulation. A model over a subset of them (the branch
+    and cut's core LP, core.py) passes ``upper`` (the bounds that decide which entries drop: the
+    global ones, not a tree node's) and ``to_model`` (formulation row → model row).
+    """
+
+    def __init__(self, h, base: int, upper: Callable[[], np.ndarray] | None = None,
+                 to_model: Callable[[Row], Row] | None = None):
         self.h = h
         self.base = base
+        self.upper = upper
+        self.to_model = to_model
         self.active: list[Row] = []
         self.sticky: list[bool] = []  # never dropped: it cut off an integer point
         self.pool: dict[tuple[int, ...], Row] = {}
@@ -38,17 +48,13 @@ class CutRows:
         """Add rows in one call; entries of columns fixed at 0 are dropped (they stay fixed)."""
         if not rows:
             return 0
-        upper = np.asarray(self.h.getLp().col_upper_)
+        upper = np.asarray(self.h.getLp().col_upper_ if self.upper is None else self.upper())
         kept = []
         for idx, val, lo, hi in rows:
             idx = np.asarray(idx, np.int64)
             on = upper[idx] > 0
             kept.append((idx[on], np.asarray(val, float)[on], float(lo), float(hi)))
-        starts = np.cumsum([0] + [len(r[0]) for r in kept[:-1]]).astype(np.int32)
-        index = np.concatenate([r[0] for r in kept]).astype(np.int32)
-        value = np.concatenate([r[1] for r in kept])
-        self.h.addRows(len(kept), np.array([r[2] for r in kept]), np.array([r[3] for r in kept]),
-                       len(index), starts, index, value)
+        add_rows(self.h, kept if self.to_model is None else [self.to_model(r) for r in kept])
         self.active.extend(kept)
         self.sticky.extend([sticky] * len(kept))
         for r in kept:
@@ -82,7 +88,7 @@ class CutRows:
         return len(gone)
 
     def violated_in_pool(self, x: np.ndarray) -> list[Row]:
-        """The pooled cuts that the point ``x`` (all columns) violates."""
+        """The pooled cuts that the point ``x`` (formulation columns) violates."""
         out = []
         for r in self.pool.values():
             idx, val, lo, hi = r
@@ -90,3 +96,14 @@ class CutRows:
             if a < lo - VIOLATION or a > hi + VIOLATION:
                 out.append(r)
         return out
+
+
+def add_rows(h, rows: list[Row]) -> None:
+    """Add (index, value, lower, upper) rows to a highspy model in one call."""
+    if not rows:
+        return
+    starts = np.cumsum([0] + [len(r[0]) for r in rows[:-1]]).astype(np.int32)
+    index = np.concatenate([r[0] for r in rows]).astype(np.int32)
+    value = np.concatenate([r[1] for r in rows])
+    h.addRows(len(rows), np.array([r[2] for r in rows]), np.array([r[3] for r in rows]), len(index), starts,
+              index, value)
