@@ -125,6 +125,7 @@ class BranchAndCut:
         self.seq = itertools.count()
         self.pseudo = PseudoCosts(f.num_cols)
         self.root_bound = -np.inf
+        self.last_value = -np.inf
         self.flow_seconds = 0.0
         self._fix_globally()
         self.lp = CoreLP(f, self.lower, self.upper, rows, pool, seed)
@@ -150,7 +151,8 @@ class BranchAndCut:
                 continue
             self.nodes += 1
             children = self._process(node)
-            if children is None:  # unfinished: its bound still stands
+            if children is None:  # unfinished: its bound stands, lifted by any LP it solved
+                node.bound = max(node.bound, self.last_value)
                 heapq.heappush(open_nodes, node)
                 reason = "interrupted" if stop_requested() else "time limit" if self._timed_out() else "LP failure"
                 break
@@ -188,6 +190,7 @@ class BranchAndCut:
         history: list[float] = []
         x = None
         rounds, limit = 0, ROOT_ROUNDS if root else NODE_ROUNDS
+        self.last_value = -np.inf  # the node's latest LP value: a bound of its subtree
         while True:  # integer points with subtours are always cut again; fractional ones ``limit`` times
             self._maybe_rebuild()
             self._apply(fixes)
@@ -200,6 +203,7 @@ class BranchAndCut:
             if not history and node.branched is not None:
                 self._learn(node.branched, value)
             history.append(value)
+            self.last_value = value
             if self._pruned(value):
                 return []
             x = self.lp.x()
