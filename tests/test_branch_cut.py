@@ -4,6 +4,7 @@ when stopped, and agrees with HiGHS' MIP rounds, which it replaces on undirected
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -128,3 +129,14 @@ def test_polish_improves_a_poor_route_with_the_large_search():
     before = best.cost
     assert best.polish(time.perf_counter() + 1.0)
     assert best.cost < 0.7 * before and inst.is_feasible(best.order)
+
+
+def test_a_paper_part_closes_without_the_dive():
+    """Tests that door106 (sparse, 106 viewpoints) is proven by the tree before the MIP dive is due."""
+    from routec.dsl import load
+    from routec.compiler.lower import lower
+
+    inst = lower(load(Path(__file__).resolve().parent.parent / "examples" / "paper" / "door106.route"))
+    got = solve(inst, "mip:highs")
+    assert got.status is Status.OPTIMAL and got.info["model"] == "branch and cut"
+    assert "dive_s" not in got.info and got.info["open_nodes"] == 0

@@ -52,11 +52,13 @@ SCORE_EPS = 1e-6
 #: Seconds the root may spend on flow-tree blossom handles (one Python max flow per node of each
 #: fractional component: rat195 spent 8 s there for a bound the tree reaches sooner).
 FLOW_SECONDS = 1.0
-#: The root's MIP dive (``_dive_for_routes``): when the incumbent is more than ``DIVE_GAP``
-#: (relative) above the root bound, for ``DIVE_SHARE`` of the time left, at most ``DIVE_SECONDS``.
+#: The MIP dive (``_dive_for_routes``): once the tree is still open after ``DIVE_AFTER`` seconds
+#: and the incumbent is more than ``DIVE_GAP`` (relative) above the root bound, for
+#: ``DIVE_SHARE`` of the time left, at most ``DIVE_SECONDS``.
 DIVE_GAP = 3e-4
 DIVE_SHARE = 0.25
 DIVE_SECONDS = 15.0
+DIVE_AFTER = 2.0
 #: The last share of the dive polishes its best route with the large tour search (search/large.py).
 POLISH_SHARE = 0.3
 #: At most this many (the most violated) rows join a tree node's LP per round.
@@ -126,6 +128,7 @@ class BranchAndCut:
         self.pseudo = PseudoCosts(f.num_cols)
         self.root_bound = -np.inf
         self.last_value = -np.inf
+        self.dive_seconds: float | None = None  # None: not dived yet
         self.flow_seconds = 0.0
         self._fix_globally()
         self.lp = CoreLP(f, self.lower, self.upper, rows, pool, seed)
@@ -139,6 +142,7 @@ class BranchAndCut:
     def run(self, root_bound: float) -> TreeResult:
         open_nodes: list[_Node] = [_Node(root_bound, next(self.seq), {})]
         reason = None
+        started = time.perf_counter()
         while open_nodes:
             if self._timed_out():
                 reason = "interrupted" if stop_requested() else "time limit"
@@ -161,11 +165,14 @@ class BranchAndCut:
                     heapq.heappush(open_nodes, child)
             if self.nodes % PURGE_EVERY == 0:
                 self.lp.drop_slack()
+            if self.dive_seconds is None and np.isfinite(self.root_bound) and time.perf_counter() - started >= DIVE_AFTER:
+                self.dive_seconds = 0.0
+                self._dive_for_routes(self.root_bound)
         open_nodes = [n for n in open_nodes if not self._pruned(n.bound)]
         bound = min((n.bound for n in open_nodes), default=np.inf)
         return TreeResult(not open_nodes, bound, self.nodes, self.cuts, self.fixed, reason,
                           {"open_nodes": len(open_nodes), "root_bound": self.root_bound, "core_columns": self.lp.size(),
-                           "rebuilds": self.rebuilds})
+                           "rebuilds": self.rebuilds, **({"dive_s": self.dive_seconds} if self.dive_seconds else {})})
 
     def _timed_out(self) -> bool:
         return stop_requested() or (self.deadline is not None and time.perf_counter() >= self.deadline)
@@ -233,14 +240,13 @@ class BranchAndCut:
         if root:
             self.root_bound = value
             self.lp.drop_slack()
-            self._dive_for_routes(value)
-            if self._pruned(value):
-                return []
         return self._branch(node, fixes, value, x)
 
     def _dive_for_routes(self, root_value: float) -> None:
         """A primal heuristic: HiGHS' MIP on the root's core LP for a few seconds, each integer point
-        it meets patched into a route and offered to the incumbent.
+        it meets patched into a route and offered to the incumbent; the best then polished by the
+        large search for n / 250 s (at least 1). It runs once, when the tree is still open after
+        ``DIVE_AFTER`` seconds: most trees close sooner (the paper parts in 0.2 s) and need no dive.
 
         Why: on 1,000-node sparse panels the first route is 0.5 % above the optimum, far outside the
         gap (0.04 %) at which reduced costs fix columns and nodes are pruned; the integer points of
@@ -259,10 +265,11 @@ class BranchAndCut:
         if budget <= 0.1:
             return
         until = time.perf_counter() + budget
-        before = best.cost
+        before, t0 = best.cost, time.perf_counter()
         self.lp.run_as_mip(until - POLISH_SHARE * budget, lambda x: best.offer_solution(x, until))
         if best.cost < before and best.order is not None:
-            best.polish(until)
+            best.polish(min(until, time.perf_counter() + max(1.0, inst.n / 250)))
+        self.dive_seconds = round(time.perf_counter() - t0, 3)
         self.fixed_at = np.inf  # a better incumbent: fix again
 
     def _separate(self, x: np.ndarray, root: bool) -> list:
