@@ -172,7 +172,8 @@ class BranchAndCut:
         bound = min((n.bound for n in open_nodes), default=np.inf)
         return TreeResult(not open_nodes, bound, self.nodes, self.cuts, self.fixed, reason,
                           {"open_nodes": len(open_nodes), "root_bound": self.root_bound, "core_columns": self.lp.size(),
-                           "rebuilds": self.rebuilds, **({"dive_s": self.dive_seconds} if self.dive_seconds else {})})
+                           "rebuilds": self.rebuilds, **({"dive_s": self.dive_seconds} if self.dive_seconds else {}),
+                           **({"lp_failures": self.failed} if self.failed else {})})
 
     def _timed_out(self) -> bool:
         return stop_requested() or (self.deadline is not None and time.perf_counter() >= self.deadline)
