@@ -27,8 +27,8 @@ def _tree(inst: Instance, deadline: float | None = None, first_route: bool = Fal
     if first_route:
         now = time.perf_counter()
         best.construct(search_until=now + 0.2, improve_until=now + 0.3)
-    tree = BranchAndCut(f, np.asarray(f.col_lower), np.asarray(f.col_upper), [], [], best, deadline)
-    return tree.run(-np.inf), best
+    tree = BranchAndCut(f, np.asarray(f.col_lower), np.asarray(f.col_upper), best, deadline)
+    return tree.run(), best
 
 
 def _dense(n: int, seed: int) -> Instance:
@@ -112,7 +112,7 @@ def test_the_root_dive_hands_integer_points_of_the_cut_relaxation():
     from routec.backends.mip.core import CoreLP
 
     f = mip_model.build(_dense(30, seed=5), "dfj")
-    lp = CoreLP(f, np.asarray(f.col_lower, float), np.asarray(f.col_upper, float), [], [])
+    lp = CoreLP(f, np.asarray(f.col_lower, float), np.asarray(f.col_upper, float))
     points = []
     lp.run_as_mip(time.perf_counter() + 2.0, points.append)
     assert points

@@ -31,7 +31,8 @@ from routec.compiler.interrupt import stop_requested
 from .combs import blossom_cuts
 from .core import CoreLP
 from .incumbent import KICK_MIN_ARCS_PER_NODE, Incumbent
-from .model import Formulation, _components, cycles, dfj_cut, fractional_cut_sets, subtour_cuts
+from .cutpool import violation
+from .model import Formulation, cycles, dfj_cut, fractional_cut_sets, subtour_cuts, support_components
 
 #: LP rounds at the root, and the tailing-off stop there: ``TAIL_ROUNDS`` LPs lifting the bound
 #: by less than ``TAIL_RISE`` (relative) end the loop (as the old root loop, solvers.py).
@@ -111,10 +112,10 @@ class PseudoCosts:
 
 
 class BranchAndCut:
-    """The tree over the core LP of ``f`` with the root's cut rows; ``run(root_bound)`` to the deadline."""
+    """The tree over the core LP of ``f`` within the column bounds given; ``run()`` to the deadline."""
 
-    def __init__(self, f: Formulation, lower: np.ndarray, upper: np.ndarray, rows: list, pool: list,
-                 incumbent: Incumbent, deadline: float | None, seed: int | None = None):
+    def __init__(self, f: Formulation, lower: np.ndarray, upper: np.ndarray, incumbent: Incumbent,
+                 deadline: float | None, seed: int | None = None):
         import highspy
 
         self.f, self.best, self.deadline = f, incumbent, deadline
@@ -130,8 +131,7 @@ class BranchAndCut:
         self.last_value = -np.inf
         self.dive_seconds: float | None = None  # None: not dived yet
         self.flow_seconds = 0.0
-        self._fix_globally()
-        self.lp = CoreLP(f, self.lower, self.upper, rows, pool, seed)
+        self.lp = CoreLP(f, self.lower, self.upper, seed)
         self.applied: dict[int, float] = {}
 
     @property
@@ -139,8 +139,8 @@ class BranchAndCut:
         return self.lp.h
 
     # ------------------------------------------------------------------------------ the tree
-    def run(self, root_bound: float) -> TreeResult:
-        open_nodes: list[_Node] = [_Node(root_bound, next(self.seq), {})]
+    def run(self) -> TreeResult:
+        open_nodes: list[_Node] = [_Node(-np.inf, next(self.seq), {})]
         reason = None
         started = time.perf_counter()
         while open_nodes:
@@ -149,7 +149,6 @@ class BranchAndCut:
                 break
             if self.best.cost < self.fixed_at:
                 self._fix_globally()
-            self._maybe_rebuild()
             node = heapq.heappop(open_nodes)
             if self._pruned(node.bound):
                 continue
@@ -160,9 +159,8 @@ class BranchAndCut:
                 heapq.heappush(open_nodes, node)
                 reason = "interrupted" if stop_requested() else "time limit" if self._timed_out() else "LP failure"
                 break
-            for child in children:
-                if not self._pruned(child.bound):
-                    heapq.heappush(open_nodes, child)
+            for child in children:  # _branch dropped the pruned ones
+                heapq.heappush(open_nodes, child)
             if self.nodes % PURGE_EVERY == 0:
                 self.lp.drop_slack()
             if self.dive_seconds is None and np.isfinite(self.root_bound) and time.perf_counter() - started >= DIVE_AFTER:
@@ -279,9 +277,9 @@ class BranchAndCut:
         f = self.f
         new = self.lp.violated_in_pool(x)
         if not new:
-            comp = _components(f.num_nodes, f.route_tails, f.route_heads, x > 1e-9)
-            if comp.max() > 0:
-                new = [dfj_cut(f, np.flatnonzero(comp == c).tolist()) for c in range(int(comp.max()) + 1)]
+            pieces = support_components(f, x)
+            if len(pieces) > 1:
+                new = [dfj_cut(f, piece.tolist()) for piece in pieces]
         if not new and root:
             new = [dfj_cut(f, s) for s in fractional_cut_sets(f, x, deadline=self.deadline)]
         if not new:
@@ -295,8 +293,7 @@ class BranchAndCut:
     def _most_violated(self, rows: list, x: np.ndarray) -> list:
         if len(rows) <= CUTS_PER_ROUND:
             return rows
-        viol = [max(lo - float(np.dot(val, x[idx])), float(np.dot(val, x[idx])) - hi) for idx, val, lo, hi in rows]
-        keep = np.argsort(viol)[::-1][:CUTS_PER_ROUND]
+        keep = np.argsort([violation(r, x) for r in rows])[::-1][:CUTS_PER_ROUND]
         return [rows[k] for k in keep.tolist()]
 
     def _branch(self, node: _Node, fixes: dict[int, float], value: float, x: np.ndarray) -> list[_Node]:
@@ -444,7 +441,7 @@ class BranchAndCut:
             self.lower[cols] = self.upper[cols] = v
             self.fixed += len(cols)
             mine = [j for j in cols.tolist() if j not in self.applied]  # node fixings are restored later
-            if mine and hasattr(self, "lp"):
+            if mine:
                 self.lp.set_bounds(np.asarray(mine), np.full(len(mine), v), np.full(len(mine), v))
 
     def _local_fixings(self, value: float, x: np.ndarray, fixes: dict[int, float]) -> dict[int, float]:

@@ -11,6 +11,8 @@ row valid for every route still wanted.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .cutpool import CutRows, Row, add_rows
@@ -18,26 +20,23 @@ from .model import Formulation
 
 
 class CoreLP:
-    """The LP of ``f``'s degree rows and cut rows over the columns with upper bound > 0."""
+    """The LP of ``f``'s degree rows and cut rows over the columns with upper bound > 0 (no cut
+    rows at first; they carry over a rebuild)."""
 
-    def __init__(self, f: Formulation, lower: np.ndarray, upper: np.ndarray, rows: list[Row], pool: list[Row],
-                 seed: int | None = None):
+    def __init__(self, f: Formulation, lower: np.ndarray, upper: np.ndarray, seed: int | None = None):
         self.f = f
         self.seed = seed
         self.lower, self.upper = lower, upper  # global bounds, formulation columns (shared, updated by the tree)
         self.rows: CutRows | None = None
-        self._pending = (list(rows), {tuple(np.asarray(r[0]).tolist()): r for r in pool})
         self.build()
 
     # ------------------------------------------------------------------------------- building
     def build(self) -> None:
         """A fresh HiGHS LP over the columns not fixed at 0 (a cold start); the cut rows carry over."""
-        import highspy
-
         from .solvers import _stop_on_request
 
         f = self.f
-        active, pool = self._pending if self.rows is None else (self.rows.active, self.rows.pool)
+        active, pool = ([], {}) if self.rows is None else (self.rows.active, self.rows.pool)
         self.cols = np.flatnonzero(self.upper > 0)
         self.pos = np.full(f.num_cols, -1, np.int64)
         self.pos[self.cols] = np.arange(len(self.cols))
@@ -52,7 +51,6 @@ class CoreLP:
                    f.row_lower[k], f.row_upper[k]) for k in range(f.num_rows)]
         add_rows(h, [self._translate(r) for r in degree])
         self.h = h
-        self.highspy = highspy
         self.rows = CutRows(h, f.num_rows, upper=lambda: self.upper, to_model=self._translate)
         self.rows.add(list(active))
         self.rows.pool.update(pool)
@@ -91,12 +89,12 @@ class CoreLP:
     def run_as_mip(self, until: float, on_point) -> None:
         """HiGHS' MIP on a copy of this LP (every column integer) until ``until``; ``on_point(x)``
         gets each integer point it finds, in formulation columns. The LP itself is untouched."""
-        import time
+        import highspy
 
         from .solvers import _stop_on_request
 
         lp = self.h.getLp()
-        lp.integrality_ = [self.highspy.HighsVarType.kInteger] * lp.num_col_
+        lp.integrality_ = [highspy.HighsVarType.kInteger] * lp.num_col_
         m = self._new()
         m.passModel(lp)
         m.setOptionValue("time_limit", max(0.0, until - time.perf_counter()))

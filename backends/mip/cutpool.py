@@ -89,13 +89,14 @@ class CutRows:
 
     def violated_in_pool(self, x: np.ndarray) -> list[Row]:
         """The pooled cuts that the point ``x`` (formulation columns) violates."""
-        out = []
-        for r in self.pool.values():
-            idx, val, lo, hi = r
-            a = float(np.dot(val, x[idx]))
-            if a < lo - VIOLATION or a > hi + VIOLATION:
-                out.append(r)
-        return out
+        return [r for r in self.pool.values() if violation(r, x) > VIOLATION]
+
+
+def violation(row: Row, x: np.ndarray) -> float:
+    """How far the point ``x`` lies outside the row's bounds (≤ 0 when it satisfies the row)."""
+    idx, val, lo, hi = row
+    a = float(np.dot(val, x[idx]))
+    return max(lo - a, a - hi)
 
 
 def add_rows(h, rows: list[Row]) -> None:

@@ -133,16 +133,13 @@ class Incumbent:
         windows) from it until ``deadline``; undirected views only. True when it got cheaper."""
         from routec.compiler.interrupt import stop_requested
 
-        from ..search.graph import cycle_view
         from ..search.large import search_route
 
-        view = cycle_view(self.form.instance)
-        if view is None or self.order is None or time.perf_counter() >= deadline:
-            return False
-        before = self.cost
-        search_route(self.form.instance, deadline, stop=stop_requested, view=view, on_improve=self.offer,
-                     initial=self.order)
-        return self.cost < before
+        def run(view) -> None:
+            search_route(self.form.instance, deadline, stop=stop_requested, view=view, on_improve=self.offer,
+                         initial=self.order)
+
+        return self._improve_with(run, deadline)
 
     def kicked(self, deadline: float) -> bool:
         """Improve the incumbent by iterated local search (kicks, then 2-opt / Or-opt) to ``deadline``.
@@ -153,18 +150,26 @@ class Incumbent:
         """
         from routec.compiler.interrupt import stop_requested
 
-        from ..search.graph import cycle_view
         from ..search.local import improve_tour
+
+        def run(view) -> None:
+            start = view.tour(self.order)
+            if view.graph.is_cycle(start):
+                improve_tour(view.graph, start, deadline, stop=stop_requested,
+                             on_improve=lambda tour, _cost: self.offer(view.order(tour)))
+
+        return self._improve_with(run, deadline)
+
+    def _improve_with(self, run: Callable, deadline: float) -> bool:
+        """``run(view)`` a search from the incumbent on the instance's undirected view (none: nothing
+        to do) before ``deadline``; True when it offered a cheaper route."""
+        from ..search.graph import cycle_view
 
         view = cycle_view(self.form.instance)
         if view is None or self.order is None or time.perf_counter() >= deadline:
             return False
-        start = view.tour(self.order)
-        if not view.graph.is_cycle(start):
-            return False
         before = self.cost
-        improve_tour(view.graph, start, deadline, stop=stop_requested,
-                     on_improve=lambda tour, _cost: self.offer(view.order(tour)))
+        run(view)
         return self.cost < before
 
     def values(self) -> np.ndarray | None:

@@ -269,11 +269,11 @@ def fractional_cut_sets(
     xs = np.asarray(x[: f.num_route], dtype=float)
     on = np.flatnonzero(xs > 1e-9)
     tails, heads, vals = f.route_tails[on], f.route_heads[on], xs[on]
-    comp = _components(n, tails, heads, np.ones(len(on), bool))
+    pieces = support_components(f, x)
     found: dict[frozenset[int], None] = {}
-    if comp.max() > 0:  # several components: each one's cut is crossed 0 times
-        for c in range(int(comp.max()) + 1):
-            found[frozenset(_side(f, set(np.flatnonzero(comp == c).tolist()), n))] = None
+    if len(pieces) > 1:  # several components: each one's cut is crossed 0 times
+        for piece in pieces:
+            found[frozenset(_side(f, set(piece.tolist()), n))] = None
             if len(found) >= limit:
                 break
         return [sorted(s) for s in found]
@@ -320,6 +320,13 @@ def fractional_cut_sets(
         groups[keep] += groups[gone]
         active.remove(gone)
     return [sorted(s) for s in found if _crossing(s, n, tails, heads, vals) < 2.0 - 1e-6]
+
+
+def support_components(f: Formulation, x: np.ndarray) -> list[np.ndarray]:
+    """The node sets of the connected components of the support graph (route columns with x > 0)."""
+    on = np.asarray(x[: f.num_route], dtype=float) > 1e-9
+    comp = _components(f.num_nodes, f.route_tails, f.route_heads, on)
+    return [np.flatnonzero(comp == c) for c in range(int(comp.max()) + 1)]
 
 
 def _crossing(nodes: frozenset[int], n: int, tails: np.ndarray, heads: np.ndarray, vals: np.ndarray) -> float:

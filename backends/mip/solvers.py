@@ -227,8 +227,8 @@ def _solve_tree(f: Formulation, deadline: float | None, incumbent: Incumbent, t0
     """Our branch and cut (subtours and blossoms at every node) from the model's bounds."""
     from .branch_cut import BranchAndCut
 
-    tree = BranchAndCut(f, np.asarray(f.col_lower), np.asarray(f.col_upper), [], [], incumbent, deadline, seed)
-    res = tree.run(-np.inf)
+    tree = BranchAndCut(f, np.asarray(f.col_lower), np.asarray(f.col_upper), incumbent, deadline, seed)
+    res = tree.run()
     info = {"solve_s": round(time.perf_counter() - t0, 6), "model": "branch and cut", "nodes": res.nodes,
             "cuts": res.cuts, "fixed_by_reduced_cost": res.fixed, "heuristic_routes": incumbent.improvements,
             **{k: v for k, v in res.info.items() if k != "root_bound"}}
