@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 from routec.backends.mip import model as mip_model
-from routec.backends.mip.combs import blossom_cuts, blossom_row, serves
+from routec.backends.mip.combs import _flow_tree_sides, blossom_cuts, blossom_row, serves
 from routec.backends.mip.cutpool import CutRows
 from routec.backends.mip.solvers import _root_cuts, highs_model
 from routec.compiler.instance import Instance
@@ -105,6 +105,38 @@ def test_blossoms_never_cut_off_a_route(inst, data):
         for t in tours:
             value, lo, hi = _row_value(row, t)
             assert lo - 1e-9 <= value <= hi + 1e-9
+
+
+def _cut(a, b, w, side: set[int]) -> float:
+    return float(sum(c for u, v, c in zip(a, b, w) if (u in side) != (v in side)))
+
+
+@given(st.integers(4, 8).flatmap(lambda k: st.lists(
+    st.tuples(st.integers(0, k - 1), st.integers(0, k - 1), st.integers(1, 16)), min_size=k, max_size=3 * k)))
+def test_flow_tree_sides_are_minimum_cuts(edges):
+    """Each side Gusfield's tree yields is a minimum cut: no pair it separates has a smaller one
+    (brute force over every node set), and a connected component of k nodes yields k − 1 sides."""
+    edges = [(u, v, c / 32) for u, v, c in edges if u != v]
+    if not edges:
+        return
+    a, b, w = (np.array(col) for col in zip(*edges))
+    n = int(max(a.max(), b.max())) + 1
+    comp = mip_model._components(n, a, b, np.ones(len(a), bool))
+    subsets = [set(s) for r in range(1, n) for s in itertools.combinations(range(n), r)]
+
+    def min_cut(u: int, v: int) -> float:
+        return min(_cut(a, b, w, s) for s in subsets if (u in s) != (v in s))
+
+    sides = list(_flow_tree_sides(n, a, b, w))
+    sizes = np.bincount(comp[np.unique(np.concatenate([a, b]))])
+    assert len(sides) == sum(int(k) - 1 for k in sizes if k >= 4)
+    for side in sides:
+        inside = set(side)
+        piece = set(np.flatnonzero(comp == comp[side[0]]).tolist())
+        outside = piece - inside
+        assert inside < piece and outside
+        value = _cut(a, b, w, inside)
+        assert abs(value - max(min_cut(u, v) for u in inside for v in outside)) < 1e-5
 
 
 @given(instances(min_n=4, max_n=7, closed=True, directed=False))
