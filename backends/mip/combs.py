@@ -137,7 +137,9 @@ def blossom_row(f: Formulation, handle: list[int], teeth: list[int]) -> tuple[np
 
 
 #: Components of the fractional edges up to this size also get their minimum-cut sides as handles.
-FLOW_TREE_MAX = 5000
+#: Not more: on the 1,000-node panels (one ~470-node component) the rounds' root loop then added
+#: 4,420 cuts instead of 610, and its MIP ended the minute with a lower bound at 829 MiB (481).
+FLOW_TREE_MAX = 400
 #: Capacities are scaled to integers for scipy's max flow; a side is only a candidate handle and
 #: every cut is checked against x, so rounding at 1e-6 costs no validity.
 FLOW_SCALE = 1e6
