@@ -50,9 +50,8 @@ BRANCH_CANDIDATES = 8
 RELIABLE = 2
 PROBE_ITERATIONS = 60
 SCORE_EPS = 1e-6
-#: Seconds the root may spend on flow-tree blossom handles (one max flow per node of each
-#: fractional component). Measured with scipy's flow: 3 s made rat195 take 11.3 s instead of 6.6,
-#: and flow handles in the tree (10 % or 30 % of the time) slowed every hard instance by 1.3–1.9×.
+#: Seconds the root may spend on flow-tree blossom handles (one Python max flow per node of each
+#: fractional component: rat195 spent 8 s there for a bound the tree reaches sooner).
 FLOW_SECONDS = 1.0
 #: The MIP dive (``_dive_for_routes``): once the tree is still open after ``DIVE_AFTER`` seconds
 #: and the incumbent is more than ``DIVE_GAP`` (relative) above the root bound, for

@@ -137,47 +137,65 @@ def blossom_row(f: Formulation, handle: list[int], teeth: list[int]) -> tuple[np
 
 
 #: Components of the fractional edges up to this size also get their minimum-cut sides as handles.
-#: Not more: on the 1,000-node panels (one ~470-node component) the rounds' root loop then added
-#: 4,420 cuts instead of 610, and its MIP ended the minute with a lower bound at 829 MiB (481).
 FLOW_TREE_MAX = 400
-#: Capacities are scaled to integers for scipy's max flow; a side is only a candidate handle and
-#: every cut is checked against x, so rounding at 1e-6 costs no validity.
-FLOW_SCALE = 1e6
 
 
 def _flow_tree_sides(n: int, a: np.ndarray, b: np.ndarray, w: np.ndarray):
     """Per component of the edges (a, b) (weights w = min(x, 1 − x)), the source sides of Gusfield's
     k − 1 minimum cuts: the cuts of an equivalent-flow tree, among which Letchford, Reinelt and
-    Theis find the most violated blossom. Each max flow is scipy's compiled Dinic: a Python
-    augmenting-path flow took 30 of a 60 s root on the 1,000-node panels, whose largest
-    fractional component holds ~500 nodes."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import breadth_first_order, maximum_flow
-
+    Theis find the most violated blossom. Components of the fractional edges are small (odd
+    cycles of half edges and their neighbours), so a plain augmenting-path max flow serves."""
     comp = _components(n, a, b, np.ones(len(a), bool))
     used = np.zeros(n, bool)
     used[a] = used[b] = True
-    capacity = np.rint(np.asarray(w, float) * FLOW_SCALE).astype(np.int32)
     for c in np.unique(comp[used]):
         nodes = np.flatnonzero(comp == c)
         k = len(nodes)
         if k < 4 or k > FLOW_TREE_MAX:
             continue
-        local = np.full(n, -1, np.int64)
-        local[nodes] = np.arange(k)
-        mine = comp[a] == c
-        i, j, cap = local[a[mine]], local[b[mine]], capacity[mine]
-        graph = coo_matrix((np.concatenate([cap, cap]), (np.concatenate([i, j]), np.concatenate([j, i]))),
-                           shape=(k, k)).tocsr()
-        graph.sum_duplicates()
-        parent = np.zeros(k, np.int64)
-        later = np.arange(k)
+        local = {int(v): i for i, v in enumerate(nodes)}
+        cap: list[dict[int, float]] = [{} for _ in range(k)]
+        for u, v, c_uv in zip(a[comp[a] == c].tolist(), b[comp[a] == c].tolist(), w[comp[a] == c].tolist()):
+            i, j = local[u], local[v]
+            cap[i][j] = cap[i].get(j, 0.0) + c_uv
+            cap[j][i] = cap[j].get(i, 0.0) + c_uv
+        parent = [0] * k
         for s in range(1, k):
-            tgt = int(parent[s])
-            residual = (graph - maximum_flow(graph, s, tgt, method="dinic").flow).tocsr()
-            residual.eliminate_zeros()  # symmetric capacities: every residual is ≥ 0, the saturated are 0
-            side = breadth_first_order(residual, s, directed=True, return_predecessors=False)
-            inside = np.zeros(k, bool)
-            inside[side] = True
-            parent[(later > s) & inside & (parent == tgt)] = s
-            yield nodes[np.sort(side)].tolist()
+            tgt = parent[s]
+            seen = _min_cut_side(cap, s, tgt)
+            for i in range(s + 1, k):
+                if parent[i] == tgt and i in seen:
+                    parent[i] = s
+            yield nodes[sorted(seen)].tolist()
+
+
+def _min_cut_side(cap: list[dict[int, float]], s: int, t: int) -> set[int]:
+    """The source side of a minimum s–t cut (Edmonds–Karp on the symmetric capacities ``cap``)."""
+    from collections import deque
+
+    flow: list[dict[int, float]] = [{} for _ in cap]
+
+    def residual(u: int, v: int) -> float:
+        return cap[u][v] - flow[u].get(v, 0.0)
+
+    while True:
+        pred = {s: s}
+        queue = deque([s])
+        while queue and t not in pred:
+            u = queue.popleft()
+            for v in cap[u]:
+                if v not in pred and residual(u, v) > EPS:
+                    pred[v] = u
+                    queue.append(v)
+        if t not in pred:
+            return set(pred)
+        push, v = float("inf"), t
+        while v != s:
+            push = min(push, residual(pred[v], v))
+            v = pred[v]
+        v = t
+        while v != s:
+            u = pred[v]
+            flow[u][v] = flow[u].get(v, 0.0) + push
+            flow[v][u] = flow[v].get(u, 0.0) - push
+            v = u
