@@ -30,8 +30,8 @@ from routec.compiler.interrupt import stop_requested
 
 from .combs import blossom_cuts
 from .core import CoreLP
-from .incumbent import KICK_MIN_ARCS_PER_NODE, Incumbent
 from .cutpool import violation
+from .incumbent import KICK_MIN_ARCS_PER_NODE, Incumbent
 from .model import Formulation, cycles, dfj_cut, fractional_cut_sets, subtour_cuts, support_components
 
 #: LP rounds at the root, and the tailing-off stop there: ``TAIL_ROUNDS`` LPs lifting the bound

@@ -31,12 +31,14 @@ from routec.compiler.instance import Instance
 from routec.compiler.plan import Plan
 from routec.compiler.reductions.robots import RobotsToTour
 
+from .matrix import MatrixModel
+
 ROW_TOLERANCE = 1e-6
 
 
 @dataclass
-class MakespanModel:
-    """min z over CSR rows, in the shape ``solvers.highs_model`` reads (col_* and row_* lists)."""
+class MakespanModel(MatrixModel):
+    """min z over the matrix (matrix.py), with the tour graph it was built on."""
 
     instance: Instance
     tour: Instance  # the one-tour graph through the depot copies
@@ -46,44 +48,6 @@ class MakespanModel:
     tails: np.ndarray
     heads: np.ndarray
     arc_costs: np.ndarray
-    col_cost: list[float] = field(default_factory=list)
-    col_lower: list[float] = field(default_factory=list)
-    col_upper: list[float] = field(default_factory=list)
-    col_integer: list[bool] = field(default_factory=list)
-    col_names: list[str] = field(default_factory=list)
-    row_start: list[int] = field(default_factory=lambda: [0])
-    row_index: list[int] = field(default_factory=list)
-    row_value: list[float] = field(default_factory=list)
-    row_lower: list[float] = field(default_factory=list)
-    row_upper: list[float] = field(default_factory=list)
-    row_names: list[str] = field(default_factory=list)
-
-    @property
-    def num_cols(self) -> int:
-        return len(self.col_cost)
-
-    @property
-    def num_rows(self) -> int:
-        return len(self.row_lower)
-
-    def sizes(self) -> dict[str, int]:
-        binaries = sum(1 for i, hi in zip(self.col_integer, self.col_upper) if i and hi <= 1)
-        return {"variables": self.num_cols, "binary_variables": binaries, "constraints": self.num_rows,
-                "nonzeros": len(self.row_index)}
-
-    def add_col(self, name: str, cost: float, lo: float, hi: float, integer: bool) -> int:
-        for seq, value in ((self.col_names, name), (self.col_cost, float(cost)), (self.col_lower, float(lo)),
-                           (self.col_upper, float(hi)), (self.col_integer, integer)):
-            seq.append(value)
-        return self.num_cols - 1
-
-    def add_row(self, name: str, index, value, lo: float, hi: float) -> None:
-        self.row_index.extend(int(k) for k in index)
-        self.row_value.extend(float(v) for v in value)
-        self.row_start.append(len(self.row_index))
-        self.row_lower.append(float(lo))
-        self.row_upper.append(float(hi))
-        self.row_names.append(name)
 
     # columns: x_a = a, then u (original nodes but the depot), p (tour nodes but the root), z
     def u_col(self, v: int) -> int:

@@ -23,19 +23,21 @@ Subtour elimination comes in three kinds:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from routec.compiler.instance import Instance
+
+from .matrix import MatrixModel
 
 SubtourKind = Literal["dfj", "flow", "mtz"]
 INF = float("inf")
 
 
 @dataclass
-class Formulation:
-    """min cost·x subject to row_lower ≤ A x ≤ row_upper, col bounds, integrality (CSR rows)."""
+class Formulation(MatrixModel):
+    """A route as a MIP: the route columns' graph beside the matrix (matrix.py)."""
 
     instance: Instance
     subtour: SubtourKind
@@ -45,55 +47,10 @@ class Formulation:
     #: Route variables are columns 0 .. num_route-1: their graph endpoints (tail < head for edges).
     route_tails: np.ndarray
     route_heads: np.ndarray
-    col_cost: list[float] = field(default_factory=list)
-    col_lower: list[float] = field(default_factory=list)
-    col_upper: list[float] = field(default_factory=list)
-    col_integer: list[bool] = field(default_factory=list)
-    col_names: list[str] = field(default_factory=list)
-    row_start: list[int] = field(default_factory=lambda: [0])
-    row_index: list[int] = field(default_factory=list)
-    row_value: list[float] = field(default_factory=list)
-    row_lower: list[float] = field(default_factory=list)
-    row_upper: list[float] = field(default_factory=list)
-    row_names: list[str] = field(default_factory=list)
 
     @property
     def num_route(self) -> int:
         return len(self.route_tails)
-
-    @property
-    def num_cols(self) -> int:
-        return len(self.col_cost)
-
-    @property
-    def num_rows(self) -> int:
-        return len(self.row_lower)
-
-    def add_col(self, name: str, cost: float, lo: float, hi: float, integer: bool) -> int:
-        self.col_names.append(name)
-        self.col_cost.append(float(cost))
-        self.col_lower.append(float(lo))
-        self.col_upper.append(float(hi))
-        self.col_integer.append(integer)
-        return len(self.col_cost) - 1
-
-    def add_row(self, name: str, index, value, lo: float, hi: float) -> None:
-        self.row_index.extend(int(k) for k in index)
-        self.row_value.extend(float(v) for v in value)
-        self.row_start.append(len(self.row_index))
-        self.row_lower.append(float(lo))
-        self.row_upper.append(float(hi))
-        self.row_names.append(name)
-
-    def sizes(self) -> dict[str, int]:
-        return {
-            "variables": self.num_cols,
-            "binary_variables": sum(
-                1 for i, lo, hi in zip(self.col_integer, self.col_lower, self.col_upper) if i and lo >= 0 and hi <= 1
-            ),
-            "constraints": self.num_rows,
-            "nonzeros": len(self.row_index),
-        }
 
     def node_label(self, v: int) -> str:
         return "depot" if v == self.depot else str(v)
