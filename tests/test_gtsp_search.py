@@ -188,3 +188,77 @@ def test_the_routing_model_searches_when_the_gtsp_search_finds_no_route(monkeypa
     order, info = solve_groups_ortools(inst, 1.0)
     assert "routing" in info["model"]
     assert order is not None and not evaluator.violations(inst, order)
+
+
+@given(grouped())
+def test_sparse_costs_read_as_the_dense_matrix(inst):
+    """Tests that the model over sparse costs (costs.py: large instances) sees every cost, nearness
+    and direction exactly as the dense one does."""
+    dense, sparse = GtspModel(inst, sparse=False), GtspModel(inst, sparse=True)
+    size = dense.c.shape[0]
+    i, j = np.meshgrid(np.arange(size), np.arange(size), indexing="ij")
+    assert np.array_equal(sparse.c[i, j], dense.c)
+    assert np.array_equal(sparse.c[np.ix_([0, size - 1], [size - 1, 0])], dense.c[np.ix_([0, size - 1], [size - 1, 0])])
+    assert sparse.c[0, size - 1] == dense.c[0, size - 1]
+    assert np.array_equal(sparse.near, dense.near)
+    assert (sparse.directed, sparse.big, sparse.k) == (dense.directed, dense.big, dense.k)
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_search_over_sparse_costs_matches_the_dp(closed, monkeypatch):
+    """Tests the optimum of 36 nodes in 12 groups with the costs kept sparse (as above 5,000 nodes)."""
+    from routec.backends.search import gtsp
+
+    monkeypatch.setattr(gtsp, "DENSE_NODES", 0)
+    inst = random_gtsp(36, 12, seed=3, closed=closed)
+    _, best, _ = held_karp_groups(inst)
+    found = search_gtsp(inst, FAR, stop=budget(20_000), seed=0)
+    assert GtspModel(inst).sparse
+    assert not evaluator.violations(inst, found.route)
+    assert same_cost(evaluator.cost(inst, found.route), best), (evaluator.cost(inst, found.route), best)
+
+
+def ring_of_groups(m: int) -> Instance:
+    """m groups of two members around a ring: each member joined to both members of the next group."""
+    ii, jj = [], []
+    for g in range(m):
+        for a in (2 * g, 2 * g + 1):
+            for b in (2 * ((g + 1) % m), 2 * ((g + 1) % m) + 1):
+                ii += [a, b]
+                jj += [b, a]
+    ii, jj = np.asarray(ii), np.asarray(jj)
+    costs = 1.0 + (ii + jj) % 3  # members differ, so the choice matters
+    groups = tuple((2 * g, 2 * g + 1) for g in range(m))
+    return Instance("ring", tuple(f"v{k}" for k in range(2 * m)), True, ii, jj, costs, groups=groups,
+                    group_names=tuple(f"g{k}" for k in range(m)))
+
+
+def test_ortools_groups_above_the_dense_limit_searches_sparse_costs(monkeypatch):
+    """Tests that a groups instance too large for a dense matrix (here: the limit lowered to 10 nodes)
+    is searched over sparse costs for the whole time, without the dense routing model, and its
+    route is verified."""
+    from routec.backends.ortools import groups as og
+    from routec.backends.search import gtsp
+
+    monkeypatch.setattr(og, "DENSE_NODE_LIMIT", 10)
+    monkeypatch.setattr(gtsp, "DENSE_NODES", 10)
+    monkeypatch.setattr(og, "build_groups", lambda inst: pytest.fail("the dense routing model was built"))
+    inst = ring_of_groups(12)
+    order, info = og.solve_groups_ortools(inst, 1.0)
+    assert order is not None and not evaluator.violations(inst, order)
+    assert info["model"].startswith("GTSP")
+
+
+def test_groups_solve_of_5000_plus_nodes_answers_in_time_without_a_dense_matrix():
+    """Tests that 5,200 candidate nodes (2,600 groups) get an answer from the default backend within
+    its time limit, not the dense matrix's refusal (a meshed part with several poses per patch has
+    this size; the groups MIP's node cuts once took 20 s of a 2 s limit there)."""
+    import routec
+
+    inst = ring_of_groups(2600)
+    started = time.perf_counter()
+    solution = routec.solve(inst, time_limit=2.0)
+    assert time.perf_counter() - started < 8.0
+    assert solution.status.value in ("feasible", "unknown")
+    if solution.route is not None:
+        assert solution.status.value == "feasible"

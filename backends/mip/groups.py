@@ -408,14 +408,18 @@ def _lp_guided_route(inst: Instance, m: GroupsModel, x: np.ndarray, time_limit: 
     return order, evaluator.cost(inst, order)
 
 
+#: Without a route after the first budget (large instances: 800 nodes need ~1 s for the GTSP search's
+#: first route), the search may go on until this share of the limit (0.01 s per node at most).
+LARGE_FIRST_SHARE = 0.25
 #: Below this many nodes the MIP needs no first route (it proves them in a blink).
 FIRST_ROUTE_NODES = 12
 
 
 def _first_route(inst: Instance, m: GroupsModel, time_limit: float | None) -> tuple[list[int], float] | None:
     """A verified route from the ortools groups search (0.01 s per node, at most 1 s and a tenth of
-    the limit; its GTSP search meets the GTSPLIB optima up to 200 nodes in 0.5 s): the MIP start,
-    and a proof of optimality as soon as a bound reaches it."""
+    the limit; its GTSP search meets the GTSPLIB optima up to 200 nodes in 0.5 s; when that finds
+    none, again up to 0.01 s per node and ``LARGE_FIRST_SHARE`` of the limit): the MIP start, and a
+    proof of optimality as soon as a bound reaches it."""
     if inst.n < FIRST_ROUTE_NODES:
         return None
     from routec.compiler import evaluator
@@ -425,6 +429,9 @@ def _first_route(inst: Instance, m: GroupsModel, time_limit: float | None) -> tu
         from routec.backends.ortools.groups import solve_groups_ortools
 
         order, _ = solve_groups_ortools(inst, budget)
+        more = (0.01 * inst.n if time_limit is None else min(0.01 * inst.n, LARGE_FIRST_SHARE * time_limit)) - budget
+        if order is None and more > 0 and not stop_requested():
+            order, _ = solve_groups_ortools(inst, more)  # large: the search needs longer for a first route
     except ImportError:
         return None
     if order is None or evaluator.violations(inst, order) or m.values(order) is None:

@@ -19,6 +19,10 @@ import time
 
 import numpy as np
 
+#: Above this many nodes ``node_cuts`` tests the support's components only: Stoer–Wagner's phases
+#: hold an n × n matrix (216 MB at 5,200 nodes).
+PHASE_CUT_MAX_NODES = 2000
+
 
 class GroupsSeparation:
     """Cut separation over a GroupsModel's arrays (tails, heads, cluster, y_col, num_nodes, k, directed)."""
@@ -140,16 +144,22 @@ class GroupsSeparation:
         """
         n = self.num_nodes
         y = self.y_values(x)
-        w = np.zeros((n, n))
         on = np.flatnonzero(x[: len(self.tails)] > 1e-9)
-        np.add.at(w, (self.tails[on], self.heads[on]), x[on])
-        w = w + w.T
+        t_on, h_on, x_on = self.tails[on], self.heads[on], x[on]
         found: dict[frozenset[int], tuple] = {}
-        for piece in _pieces(n, self.tails[on], self.heads[on]):  # the support's components first
-            value = float(w[np.ix_(piece, [v for v in range(n) if v not in set(piece)])].sum())
-            cut = self._violated(set(piece), value, y)
+        for piece in _pieces(n, t_on, h_on):  # the support's components first
+            if deadline is not None and time.perf_counter() >= deadline:
+                return list(found.values())
+            inside = np.zeros(n, bool)
+            inside[piece] = True
+            cut = self._violated(set(piece), float(x_on[inside[t_on] != inside[h_on]].sum()), y)
             if cut is not None:
                 found.setdefault(cut[0], cut[1])
+        if n > PHASE_CUT_MAX_NODES:  # the phases need an n × n matrix
+            return list(found.values())
+        w = np.zeros((n, n))
+        np.add.at(w, (t_on, h_on), x_on)
+        w = w + w.T
         members = [[v] for v in range(n)]
         active = list(range(n))
         while len(active) > 1 and len(found) < limit:
@@ -184,8 +194,10 @@ class GroupsSeparation:
             return None
         i = int(np.flatnonzero(inside)[np.argmax(y[inside])])
         j = int(np.flatnonzero(~inside)[np.argmax(y[~inside])])
-        whole_out = any(not inside[list(c)].any() for c in self._clusters())
-        whole_in = any(inside[list(c)].all() for c in self._clusters())
+        sizes = self._cluster_sizes()
+        counts = np.bincount(self.cluster[inside & (self.cluster >= 0)], minlength=len(sizes))
+        whole_out = bool(((counts == 0) & (sizes > 0)).any())
+        whole_in = bool(((counts == sizes) & (sizes > 0)).any())
         options = [(2 * (y[i] + y[j] - 1), (i, j))]
         if whole_out:
             options.append((2 * y[i], (i,)))
@@ -197,6 +209,11 @@ class GroupsSeparation:
         factor = 1.0 if self.directed else 2.0
         key = frozenset(nodes) if 2 * len(nodes) <= self.num_nodes else frozenset(set(range(self.num_nodes)) - nodes)
         return key, self.crossing_row(inside, {int(v): -factor for v in who}, -factor if len(who) == 2 else 0.0)
+
+    def _cluster_sizes(self) -> np.ndarray:
+        if not hasattr(self, "_sizes"):
+            self._sizes = np.bincount(self.cluster[self.cluster >= 0], minlength=self.k)
+        return self._sizes
 
     def _clusters(self) -> list[list[int]]:
         if not hasattr(self, "_cl"):

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from routec.compiler.instance import Instance
+from routec.compiler.instance import DENSE_NODE_LIMIT, Instance
 
 from .model import cost_scale, scaled_costs
 
@@ -273,7 +273,10 @@ def solve_groups_ortools(inst: Instance, time_limit: float, seed: int = 0) -> tu
 
     t0 = time.perf_counter()
     deadline = t0 + time_limit
-    found = search_gtsp(inst, t0 + SEARCH_ALONE_SHARE * time_limit, seed=seed)
+    # The routing model (and best_members) read a dense matrix, refused above DENSE_NODE_LIMIT
+    # nodes; there the search (sparse costs) keeps the whole time.
+    routing = inst.n <= DENSE_NODE_LIMIT
+    found = search_gtsp(inst, t0 + (SEARCH_ALONE_SHARE if routing else 1.0) * time_limit, seed=seed)
     info: dict[str, Any] = {"model": "GTSP ruin-and-recreate on the group order (search/gtsp.py)"}
     candidates, iterations, restarts = [], found.iterations, found.restarts
     if found.route is not None:
@@ -283,7 +286,7 @@ def solve_groups_ortools(inst: Instance, time_limit: float, seed: int = 0) -> tu
             iterations, restarts = iterations + more.iterations, restarts + more.restarts
             if more.route is not None:
                 candidates.append(more.route)
-    elif time.perf_counter() < deadline - 0.05 and not stop_requested():
+    elif routing and time.perf_counter() < deadline - 0.05 and not stop_requested():
         order = routing_search(inst, deadline - time.perf_counter())
         info["model"] = "routing with one disjunction per group (the GTSP search found no route)"
         if order is not None:
@@ -294,7 +297,10 @@ def solve_groups_ortools(inst: Instance, time_limit: float, seed: int = 0) -> tu
     if stop_requested():
         info["reason"] = "interrupted"
     if not feasible:  # a penalty paid: some group (or required node) could not be visited
-        info["reason"] = "no route found (the best assignment leaves a group or node out)"
+        info["reason"] = ("no route found (the best assignment leaves a group or node out)" if candidates
+                          else "no route found in time" + ("" if routing else
+                                f" (above {DENSE_NODE_LIMIT} nodes only the GTSP search runs: the routing "
+                                "model needs a dense matrix)"))
         return None, info
     return min(feasible, key=lambda o: evaluator.cost(inst, o)), info
 

@@ -32,7 +32,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from routec.compiler.instance import Instance
+from routec.compiler.instance import DENSE_NODE_LIMIT, Instance
+
+from .costs import SparseCosts
 
 #: A move must gain more than this share of the mean arc cost: no cycling on float noise.
 GAIN_EPS = 1e-9
@@ -45,6 +47,8 @@ STALL_PER_CLUSTER = 10
 MIN_STALL = 100
 #: Largest (clusters × edges × members) block ``moving`` prices at once (floats).
 MOVE_BLOCK = 3_000_000
+#: Above this many model nodes the costs are kept sparse (costs.py): a dense matrix is refused there.
+DENSE_NODES = DENSE_NODE_LIMIT
 #: Threshold acceptance: a worse tour is accepted while below best_of_run · (1 + τ), τ falling
 #: linearly from START_THRESHOLD to 0 over the steps of a run without improvement.
 START_THRESHOLD = 0.01
@@ -59,36 +63,27 @@ class GtspResult:
 
 
 class GtspModel:
-    """Clusters over a dense cost matrix (``big`` for a missing arc), every route a closed tour."""
+    """Clusters over a cost matrix (``big`` for a missing arc; sparse above ``DENSE_NODES`` nodes),
+    every route a closed tour."""
 
-    def __init__(self, inst: Instance) -> None:
+    def __init__(self, inst: Instance, sparse: bool | None = None) -> None:
         n = inst.n
         grouped = {v for g in inst.groups for v in g}
         clusters = [list(g) for g in inst.groups] + [[v] for v in range(n) if v not in grouped]
         for fixed in (inst.start, None if inst.closed else inst.end):
             if fixed is not None:  # a fixed end decides its group's member
                 clusters = [[fixed] if fixed in cl else cl for cl in clusters]
-        c = inst.dense_costs()
-        finite = c[np.isfinite(c)]
+        size = n if inst.closed else n + 1
+        self.k = len(clusters) + (0 if inst.closed else 1)
+        finite = np.asarray(inst.costs, float)
         top = float(finite.max()) if len(finite) else 0.0
+        self.big = (self.k + 1) * (top + 1.0)
         self.dummy: int | None = None
-        size = n
         if not inst.closed:
             self.dummy = n
-            size = n + 1
-            firsts = [inst.start] if inst.start is not None else list(range(n))
-            lasts = [inst.end] if inst.end is not None else list(range(n))
-            ext = np.full((size, size), np.inf)
-            ext[:n, :n] = c
-            ext[n, firsts] = 0.0
-            ext[lasts, n] = 0.0
-            c = ext
             clusters.append([n])
-        self.k = len(clusters)
-        self.big = (self.k + 1) * (top + 1.0)
-        c = np.where(np.isfinite(c), c, self.big)
-        np.fill_diagonal(c, self.big)
-        self.c = c
+        self.sparse = size > DENSE_NODES if sparse is None else sparse
+        self.c = self._sparse_costs(inst, size) if self.sparse else self._dense_costs(inst, size)
         self.members = [np.asarray(cl, dtype=np.int64) for cl in clusters]
         self.sizes = np.array([len(cl) for cl in clusters])
         # members padded to the largest cluster's size with repeats of the first (harmless duplicates)
@@ -96,16 +91,53 @@ class GtspModel:
         self.cluster_of = np.full(size, -1, dtype=np.int64)
         for ci, cl in enumerate(self.members):
             self.cluster_of[cl] = ci
-        self.directed = not np.array_equal(c, c.T)  # the dummy's links may be one-way (fixed ends)
         self.closed, self.start = inst.closed, inst.start
         self._blocks: dict[tuple[int, int], np.ndarray] = {}
-        # cluster nearness for the "related" ruin: the cheapest arc either way between two clusters
-        perm = np.concatenate(self.members)  # nodes a fixed end ruled out are in no cluster
-        starts = np.cumsum(np.r_[0, self.sizes[:-1]])
-        least = np.minimum.reduceat(np.minimum.reduceat(c[np.ix_(perm, perm)], starts, axis=0), starts, axis=1)
-        self.near = np.minimum(least, least.T)
-        np.fill_diagonal(self.near, np.inf)
+        self.near = self._nearness()
         self.eps = GAIN_EPS * max(1.0, top)
+
+    def _arcs(self, inst: Instance, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every arc of the model: the instance's, and the dummy's links of an open route (cost 0)."""
+        t, h, c = (np.asarray(a) for a in (inst.tails, inst.heads, inst.costs))
+        if self.dummy is None:
+            return t, h, np.asarray(c, float)
+        n = inst.n
+        firsts = np.asarray([inst.start] if inst.start is not None else range(n), np.int64)
+        lasts = np.asarray([inst.end] if inst.end is not None else range(n), np.int64)
+        return (np.concatenate([t, np.full(len(firsts), n), lasts]), np.concatenate([h, firsts, np.full(len(lasts), n)]),
+                np.concatenate([np.asarray(c, float), np.zeros(len(firsts) + len(lasts))]))
+
+    def _dense_costs(self, inst: Instance, size: int) -> np.ndarray:
+        t, h, cost = self._arcs(inst, size)
+        c = np.full((size, size), self.big)
+        c[t, h] = cost
+        np.fill_diagonal(c, self.big)
+        self.directed = not np.array_equal(c, c.T)  # the dummy's links may be one-way (fixed ends)
+        return c
+
+    def _sparse_costs(self, inst: Instance, size: int) -> SparseCosts:
+        t, h, cost = self._arcs(inst, size)
+        c = SparseCosts(size, t, h, cost, self.big)
+        self.directed = not np.array_equal(c[h, t], c[t, h])
+        return c
+
+    def _nearness(self) -> np.ndarray:
+        """Cluster × cluster: the cheapest arc either way between them (``big`` when none), for the
+        "related" ruin; from the arcs alone when the costs are sparse."""
+        if self.sparse:
+            keys = self.c.keys
+            t, h = keys // self.c.size, keys % self.c.size
+            ct, ch = self.cluster_of[t], self.cluster_of[h]
+            on = (ct >= 0) & (ch >= 0)
+            least = np.full((self.k, self.k), self.big)
+            np.minimum.at(least, (ct[on], ch[on]), self.c.values[on])
+        else:
+            perm = np.concatenate(self.members)  # nodes a fixed end ruled out are in no cluster
+            starts = np.cumsum(np.r_[0, self.sizes[:-1]])
+            least = np.minimum.reduceat(np.minimum.reduceat(self.c[np.ix_(perm, perm)], starts, axis=0), starts, axis=1)
+        near = np.minimum(least, least.T)
+        np.fill_diagonal(near, np.inf)
+        return near
 
     def block(self, a: int, b: int) -> np.ndarray:
         """Costs from each member of cluster a to each member of cluster b (cached)."""
