@@ -152,7 +152,7 @@ class GroupsSeparation:
                 return list(found.values())
             inside = np.zeros(n, bool)
             inside[piece] = True
-            cut = self._violated(set(piece), float(x_on[inside[t_on] != inside[h_on]].sum()), y)
+            cut = self._violated(inside, float(x_on[inside[t_on] != inside[h_on]].sum()), y)
             if cut is not None:
                 found.setdefault(cut[0], cut[1])
         if n > PHASE_CUT_MAX_NODES:  # the phases need an n × n matrix
@@ -176,7 +176,9 @@ class GroupsSeparation:
                 added[last] = True
                 key += sub[last]
             value = float(w[active[last]].sum() - w[active[last], active[last]])
-            cut = self._violated(set(members[active[last]]), value, y)
+            inside = np.zeros(n, bool)
+            inside[members[active[last]]] = True
+            cut = self._violated(inside, value, y)
             if cut is not None:
                 found.setdefault(cut[0], cut[1])
             keep, gone = active[prev], active[last]
@@ -187,17 +189,15 @@ class GroupsSeparation:
             active.remove(gone)
         return list(found.values())
 
-    def _violated(self, nodes: set[int], value: float, y: np.ndarray):
-        inside = np.zeros(self.num_nodes, bool)
-        inside[list(nodes)] = True
+    def _violated(self, inside: np.ndarray, value: float, y: np.ndarray):
+        """The node-level cut of the node set ``inside`` (a mask) when x(δ(S)) = ``value`` violates it."""
         if inside.all():
             return None
         i = int(np.flatnonzero(inside)[np.argmax(y[inside])])
         j = int(np.flatnonzero(~inside)[np.argmax(y[~inside])])
-        sizes = self._cluster_sizes()
-        counts = np.bincount(self.cluster[inside & (self.cluster >= 0)], minlength=len(sizes))
-        whole_out = bool(((counts == 0) & (sizes > 0)).any())
-        whole_in = bool(((counts == sizes) & (sizes > 0)).any())
+        counts = np.bincount(self.cluster[inside], minlength=self.k)  # every node has a cluster
+        whole_out = bool((counts == 0).any())
+        whole_in = bool((counts == self._cluster_sizes()).any())
         options = [(2 * (y[i] + y[j] - 1), (i, j))]
         if whole_out:
             options.append((2 * y[i], (i,)))
@@ -207,12 +207,13 @@ class GroupsSeparation:
         if value >= rhs - 1e-6:
             return None
         factor = 1.0 if self.directed else 2.0
-        key = frozenset(nodes) if 2 * len(nodes) <= self.num_nodes else frozenset(set(range(self.num_nodes)) - nodes)
+        side = inside if 2 * int(inside.sum()) <= self.num_nodes else ~inside
+        key = frozenset(np.flatnonzero(side).tolist())
         return key, self.crossing_row(inside, {int(v): -factor for v in who}, -factor if len(who) == 2 else 0.0)
 
     def _cluster_sizes(self) -> np.ndarray:
         if not hasattr(self, "_sizes"):
-            self._sizes = np.bincount(self.cluster[self.cluster >= 0], minlength=self.k)
+            self._sizes = np.bincount(self.cluster, minlength=self.k)
         return self._sizes
 
     def _clusters(self) -> list[list[int]]:
