@@ -83,7 +83,9 @@ class GtspModel:
             self.dummy = n
             clusters.append([n])
         self.sparse = size > DENSE_NODES if sparse is None else sparse
-        self.c = self._sparse_costs(inst, size) if self.sparse else self._dense_costs(inst, size)
+        t, h, cost = self._arcs(inst)
+        self.c = SparseCosts(size, t, h, cost, self.big) if self.sparse else _dense(size, t, h, cost, self.big)
+        self.directed = not np.array_equal(self.c[h, t], self.c[t, h])  # the dummy's links may be one-way (fixed ends)
         self.members = [np.asarray(cl, dtype=np.int64) for cl in clusters]
         self.sizes = np.array([len(cl) for cl in clusters])
         # members padded to the largest cluster's size with repeats of the first (harmless duplicates)
@@ -96,7 +98,7 @@ class GtspModel:
         self.near = self._nearness()
         self.eps = GAIN_EPS * max(1.0, top)
 
-    def _arcs(self, inst: Instance, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _arcs(self, inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every arc of the model: the instance's, and the dummy's links of an open route (cost 0)."""
         t, h, c = (np.asarray(a) for a in (inst.tails, inst.heads, inst.costs))
         if self.dummy is None:
@@ -106,20 +108,6 @@ class GtspModel:
         lasts = np.asarray([inst.end] if inst.end is not None else range(n), np.int64)
         return (np.concatenate([t, np.full(len(firsts), n), lasts]), np.concatenate([h, firsts, np.full(len(lasts), n)]),
                 np.concatenate([np.asarray(c, float), np.zeros(len(firsts) + len(lasts))]))
-
-    def _dense_costs(self, inst: Instance, size: int) -> np.ndarray:
-        t, h, cost = self._arcs(inst, size)
-        c = np.full((size, size), self.big)
-        c[t, h] = cost
-        np.fill_diagonal(c, self.big)
-        self.directed = not np.array_equal(c, c.T)  # the dummy's links may be one-way (fixed ends)
-        return c
-
-    def _sparse_costs(self, inst: Instance, size: int) -> SparseCosts:
-        t, h, cost = self._arcs(inst, size)
-        c = SparseCosts(size, t, h, cost, self.big)
-        self.directed = not np.array_equal(c[h, t], c[t, h])
-        return c
 
     def _nearness(self) -> np.ndarray:
         """Cluster × cluster: the cheapest arc either way between them (``big`` when none), for the
@@ -336,6 +324,14 @@ class GtspModel:
         keep = np.ones(k, bool)
         keep[gone] = False
         return nodes[keep], removed
+
+
+def _dense(size: int, t: np.ndarray, h: np.ndarray, cost: np.ndarray, missing: float) -> np.ndarray:
+    """The size × size cost matrix of the arcs (t, h), ``missing`` elsewhere and on the diagonal."""
+    c = np.full((size, size), missing)
+    c[t, h] = cost
+    np.fill_diagonal(c, missing)
+    return c
 
 
 def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None = None, seed: int = 0,
