@@ -1,22 +1,31 @@
 """The large-instance route search: construction, local search, CP-SAT windows — to a deadline.
 
 One entry point, ``search_route``, for any instance with an undirected view (graph.py): Pósa
-rotation–extension for a first Hamiltonian cycle (posa.py), 2-opt + Or-opt to a local optimum
-(local.py), then CP-SAT re-solves of small windows (windows.py) until the deadline. On a dense graph
-(a shortest-path closure, a complete matrix) moves start from candidate lists, each node's few
-cheapest edges. It stops early
-only when the route provably cannot get cheaper (its cost equals the lower bound "each node pays
-half of its two cheapest edges" — every Hamiltonian-cycle problem with unit costs ends there at
-once), and says why it stopped either way. Memory is O(edges).
+rotation–extension for a first Hamiltonian cycle (posa.py), then
+
+- on a sparse graph (an inspection part's neighbour graph): 2-opt + Or-opt to a local optimum
+  (local.py), then CP-SAT re-solves of small windows (windows.py) until the deadline — improving
+  moves there need several of the few listed edges at once, which a window finds;
+- on a dense graph (a walk's shortest-path closure, a complete matrix): chained Lin–Kernighan on
+  candidate lists, each node's few cheapest edges (lk.py) — every double-bridge kick is feasible
+  there, and LK's deep moves are what 2-opt + Or-opt + windows lacked (1.1–3 % above LKH-3 on
+  1,000-viewpoint walks before, under 1 % with it; bench/RESULTS.md). Windows take any time left
+  if no kick is feasible.
+
+It stops early only when the route provably cannot get cheaper (its cost equals the lower bound
+"each node pays half of its two cheapest edges" — every Hamiltonian-cycle problem with unit costs
+ends there at once), and says why it stopped either way. Memory is O(edges).
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .graph import CycleGraph, CycleView, cycle_view
+from .lk import chained_lk
 from .local import improve_tour
 from .posa import hamiltonian_cycle
 from .windows import improve_windows
@@ -26,6 +35,13 @@ LOCAL_SHARE = 0.2
 #: Above this mean degree the search runs on candidate lists: each node's CANDIDATES cheapest edges.
 DENSE_DEGREE = 24
 CANDIDATES = 10
+#: ``ROUTEC_CHAINED_LK=0`` turns chained Lin–Kernighan off: dense graphs then take the sparse
+#: graphs' 2-opt/Or-opt and windows, the search before it (the benchmarks' same-run anchor).
+CHAINED_ENV = "ROUTEC_CHAINED_LK"
+
+
+def chained_on() -> bool:
+    return os.environ.get(CHAINED_ENV, "1") != "0"
 
 
 @dataclass
@@ -89,7 +105,12 @@ def search_route(
         if on_improve is not None:
             on_improve(view.order(t))
 
-    if not proven(best_cost):
+    if graph.lists is not None and not proven(best_cost) and chained_on():
+        now = time.perf_counter()
+        chained = chained_lk(graph, tour, deadline, seed=seed, stop=stop, on_improve=report)
+        tour, best_cost = chained.tour, chained.cost
+        notes.update(kicks=chained.kicks, kicks_kept=chained.kept, chained_lk_s=round(time.perf_counter() - now, 3))
+    elif not proven(best_cost):
         now = time.perf_counter()
         local_deadline = min(deadline, now + LOCAL_SHARE * (deadline - now))
         result = improve_tour(graph, tour, local_deadline, seed=seed, stop=stop, on_improve=report, kicks=False)
