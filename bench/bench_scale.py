@@ -3,12 +3,17 @@
     python bench/bench_scale.py                   # the full table (about 25 minutes on 2 cores)
     python bench/bench_scale.py --only panel1000 --no-mip
     python bench/bench_scale.py --append bench/RESULTS.md
+    python bench/bench_scale.py --parts 1000 --lkh-seconds 30 --ortools-anchor   # meshed CAD parts
 
 Instances (written to --workdir, default a temporary folder):
 - generated inspection problems (``routec generate SURFACE --nodes N --edges 2.5 N``, open routes,
   a planted route known to exist);
 - 3-regular Hamiltonian-cycle graphs with a planted cycle (a random perfect matching added to a
-  random cycle, written as TSPLIB ``.hcp``), and ../shared/data/hcp/alb1000.hcp when present.
+  random cycle, written as TSPLIB ``.hcp``), and ../shared/data/hcp/alb1000.hcp when present;
+- ``--parts N``: every CAD part of examples/parts (and ../shared/data/meshes) meshed to about N
+  viewpoints by ``routec mesh`` — a route where the mesher finds one, else a walk (``revisit
+  allowed``: the search runs on the shortest-path closure) — with ``ortools`` over several seeds
+  and, with ``--ortools-anchor``, the previous search (``ROUTEC_CHAINED_LK=0``) in the same run.
 
 Every solve is a separate ``routec solve FILE --backend B --time-limit S --json`` process, so the
 figures are what a user gets (parse, lower, reductions, solve, verification) and its peak
@@ -101,10 +106,10 @@ def materialise(case: Case, workdir: Path) -> Path | None:
     return out
 
 
-def solve(path: Path, backend: str, seconds: float) -> dict:
+def solve(path: Path, backend: str, seconds: float, seed: int | None = None) -> dict:
     """One ``routec solve`` process: its JSON answer plus wall time and peak memory (MiB)."""
     cmd = [sys.executable, "-m", "routec", "solve", str(path), "--backend", backend,
-           "--time-limit", str(seconds), "--json"]
+           "--time-limit", str(seconds), "--json"] + ([] if seed is None else ["--seed", str(seed)])
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     out, err = proc.communicate()
@@ -141,10 +146,12 @@ def _cpu_of_children() -> float:
 ROUNDS_ENV = {"ROUTEC_MIP_TREE_NODES": "0"}
 
 
-def run_isolated(path: Path, backend: str, seconds: float, env: dict | None = None) -> dict:
+def run_isolated(path: Path, backend: str, seconds: float, env: dict | None = None,
+                 seed: int | None = None) -> dict:
     """``solve`` inside a fresh helper process, so that its peak memory is its own."""
     code = (f"import json,sys; sys.path.insert(0, {str(HERE)!r}); import bench_scale as b; "
-            f"print(json.dumps(b.solve(__import__('pathlib').Path({str(path)!r}), {backend!r}, {seconds!r})))")
+            f"print(json.dumps(b.solve(__import__('pathlib').Path({str(path)!r}), {backend!r}, {seconds!r}, "
+            f"{seed!r})))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False,
                          env={**os.environ, **(env or {})})
     try:
@@ -225,11 +232,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--append", metavar="RESULTS.md", default=None, help="append the table as a section")
     p.add_argument("--mip-anchor", action="store_true",
                    help="also run mip:highs with the branch and cut off (HiGHS' MIP rounds), in the same run")
+    p.add_argument("--parts", nargs="*", type=int, default=None, metavar="N",
+                   help="instead: every CAD part meshed to about N viewpoints (routes and walks)")
+    p.add_argument("--ortools-seconds", type=float, default=10.0, help="ortools limit of --parts")
+    p.add_argument("--seeds", nargs="*", type=int, default=[0, 1], help="ortools seeds of --parts")
+    p.add_argument("--ortools-anchor", action="store_true",
+                   help="--parts: also run ortools as before chained LK (ROUTEC_CHAINED_LK=0), in the same run")
     p.add_argument("--tsplib", action="store_true",
                    help="instead: mip:highs on every ../shared/data/tsplib instance up to 200 nodes")
     args = p.parse_args(argv)
     if args.tsplib:
         return tsplib_table(args, argv)
+    if args.parts:
+        return parts_table(args, argv)
     workdir = Path(args.workdir or tempfile.mkdtemp(prefix="routec-scale-"))
     workdir.mkdir(parents=True, exist_ok=True)
     started = machine()
@@ -254,6 +269,65 @@ def main(argv: list[str] | None = None) -> int:
                    "each solve a separate `routec solve --json` process (peak = its max RSS).\n\n" + text + "\n")
         with open(args.append, "a", encoding="utf-8") as f:
             f.write(section)
+    return 0
+
+
+#: The anchor of ``--ortools-anchor``: the large search before chained Lin–Kernighan.
+NO_LK_ENV = {"ROUTEC_CHAINED_LK": "0"}
+
+
+def part_files() -> list[Path]:
+    parts = sorted((HERE.parent / "examples" / "parts").glob("*.stl"))
+    return parts + sorted((SHARED / "meshes").glob("*.obj"))
+
+
+def seeded_costs(path: Path, args, reference: float | None, env: dict | None = None) -> tuple[str, float | None]:
+    """``ortools`` on ``path`` once per seed: the costs as text, and the worst over ``reference``."""
+    got = [run_isolated(path, "ortools", args.ortools_seconds, env, seed=s).get("cost") for s in args.seeds]
+    ratio = max(got) / reference if None not in got and reference else None
+    return " / ".join(fmt(c, 3) for c in got), ratio
+
+
+def parts_table(args, argv) -> int:
+    """Every CAD part meshed to about N viewpoints: LKH-3, then ``ortools`` over the seeds (and the
+    anchor), each a ``routec solve`` process; the ratio is the worst seed's cost over LKH-3's."""
+    from routec.dsl import load
+
+    workdir = Path(args.workdir or tempfile.mkdtemp(prefix="routec-parts-"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    started = machine()
+    head = "| part | viewpoints | kind | LKH-3 cost | ortools cost, seeds " + " / ".join(map(str, args.seeds)) + \
+        " | ortools / LKH-3 (worst seed) |"
+    lines = [head, "|---|---|---|---|---|---|"]
+    if args.ortools_anchor:
+        lines = [head + " before chained LK: cost | before / LKH-3 (worst) |", lines[1] + "---|---|"]
+    worst: list[float] = []
+    for target in args.parts:
+        for part in part_files():
+            out = workdir / f"{part.stem}{target}.route"
+            if not out.exists():
+                subprocess.run([sys.executable, "-m", "routec", "mesh", str(part), "-o", str(out),
+                                "--target-nodes", str(target)], check=True, capture_output=True)
+            problem = load(out)
+            kind, nodes = ("walk" if problem.revisit else "route"), len(problem.nodes)
+            lkh = {} if args.no_lkh else run_isolated(out, "lkh", args.lkh_seconds)
+            now, ratio = seeded_costs(out, args, lkh.get("cost"))
+            if ratio is not None:
+                worst.append(ratio)
+            lines.append(f"| {part.name} | {nodes} | {kind} | {fmt(lkh.get('cost'), 3)} | {now} | {fmt(ratio, 4)} |")
+            if args.ortools_anchor:
+                before, before_ratio = seeded_costs(out, args, lkh.get("cost"), NO_LK_ENV)
+                lines[-1] += f" {before} | {fmt(before_ratio, 4)} |"
+            print(lines[-1], flush=True)
+    summary = (f"worst ortools / LKH-3 over {len(worst)} parts: {max(worst):.4f}" if worst else "no LKH-3 reference")
+    text = "\n".join(lines) + "\n\n" + summary
+    print(text)
+    if args.append:
+        cmd = "python bench/bench_scale.py " + " ".join(argv if argv is not None else sys.argv[1:])
+        with open(args.append, "a", encoding="utf-8") as f:
+            f.write(f"\n## Scale: meshed CAD parts (bench/bench_scale.py --parts)\n\n`{cmd.strip()}` — {started}; "
+                    f"LKH-3 limit {args.lkh_seconds:g} s, ortools {args.ortools_seconds:g} s a seed; every solve "
+                    f"a `routec solve` process, costs from the evaluator.\n\n{text}\n")
     return 0
 
 

@@ -102,7 +102,7 @@ class Incumbent:
         """Offer a constructed first route: path search until ``search_until``, then local search.
 
         From ``LARGE_NODES`` nodes on, undirected problems use the large search instead (Pósa
-        construction, 2-opt / Or-opt, CP-SAT windows) until ``improve_until``: the depth-first
+        construction, then windows or chained LK; search/large.py) until ``improve_until``: the depth-first
         path search rarely finds a route there, and a good incumbent is the MIP's cutoff.
         """
         inst = self.form.instance
@@ -129,8 +129,8 @@ class Incumbent:
         return kept
 
     def polish(self, deadline: float) -> bool:
-        """Improve the incumbent with the large search (2-opt / Or-opt on candidate lists, CP-SAT
-        windows) from it until ``deadline``; undirected views only. True when it got cheaper."""
+        """Improve the incumbent with the large search (search/large.py: windows on sparse graphs,
+        chained LK on dense ones) from it until ``deadline``; undirected views only. True when it got cheaper."""
         from routec.compiler.interrupt import stop_requested
 
         from ..search.large import search_route

@@ -1,4 +1,4 @@
-"""The ``ortools`` backend on large undirected instances: construction, 2-opt / Or-opt, CP-SAT windows.
+"""The ``ortools`` backend on large undirected instances: construction, then local search to the limit.
 
 Why a second path: above ``LARGE_NODES`` nodes the routing model's own search starts from nothing
 (its first-solution strategies find no route on sparse graphs), the look-ahead DFS drowns in its
@@ -8,9 +8,11 @@ backtracking, and one CP-SAT circuit over every arc needs minutes — measured o
 1. the first route is the caller's warm start if it is a route, else Pósa rotation–extension on
    the undirected view (up to ``CONSTRUCT_SHARE`` of the time), else CP-SAT's ``AddCircuit`` over
    the same arcs for the rest of the time;
-2. 2-opt and Or-opt with neighbour lists and don't-look bits bring it to a local optimum;
-3. CP-SAT re-solves windows of ~20–120 nearby nodes exactly (every k-opt move inside a window)
-   until the time limit.
+2. on a sparse graph, 2-opt and Or-opt with neighbour lists and don't-look bits bring it to a
+   local optimum, then CP-SAT re-solves windows of ~20–120 nearby nodes exactly (every k-opt move
+   inside a window) until the time limit;
+3. on a dense graph (a walk's shortest-path closure, a complete matrix), chained Lin–Kernighan on
+   candidate lists runs until the time limit instead (search/lk.py).
 
 The solve stops early only when the route's cost reaches a proven lower bound (every node pays
 half of its two cheapest edges: any Hamiltonian-cycle graph with unit costs stops at its first
@@ -53,7 +55,8 @@ def solve_large(backend: Any, instance: Instance, view: CycleView, limit: float,
 
     t0 = time.perf_counter()
     deadline = t0 + limit
-    info: dict[str, Any] = {"path": "large: construction, 2-opt/Or-opt, CP-SAT windows"}
+    info: dict[str, Any] = {"path": "large: construction, then 2-opt/Or-opt + CP-SAT windows (sparse) "
+                                               "or chained Lin-Kernighan (dense)"}
     initial: list[int] | None = None
     if warm_start is not None:
         ok = instance.is_feasible(list(warm_start))
