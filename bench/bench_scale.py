@@ -302,12 +302,18 @@ def parts_table(args, argv) -> int:
     if args.ortools_anchor:
         lines = [head + " before chained LK: cost | before / LKH-3 (worst) |", lines[1] + "---|---|"]
     worst: list[float] = []
+    skipped: list[str] = []
     for target in args.parts:
         for part in part_files():
             out = workdir / f"{part.stem}{target}.route"
             if not out.exists():
-                subprocess.run([sys.executable, "-m", "routec", "mesh", str(part), "-o", str(out),
-                                "--target-nodes", str(target)], check=True, capture_output=True)
+                meshed = subprocess.run([sys.executable, "-m", "routec", "mesh", str(part), "-o", str(out),
+                                         "--target-nodes", str(target)], check=False, capture_output=True, text=True)
+                if meshed.returncode != 0:  # e.g. a coarse mesh has no patch size giving N viewpoints
+                    why = (meshed.stderr.strip().splitlines() or ["?"])[-1].removeprefix("routec: error: ")
+                    print(f"skip {part.name}: {why}", file=sys.stderr, flush=True)
+                    skipped.append(f"{part.name} ({why})")
+                    continue
             problem = load(out)
             kind, nodes = ("walk" if problem.revisit else "route"), len(problem.nodes)
             lkh = {} if args.no_lkh else run_isolated(out, "lkh", args.lkh_seconds)
@@ -320,6 +326,8 @@ def parts_table(args, argv) -> int:
                 lines[-1] += f" {before} | {fmt(before_ratio, 4)} |"
             print(lines[-1], flush=True)
     summary = (f"worst ortools / LKH-3 over {len(worst)} parts: {max(worst):.4f}" if worst else "no LKH-3 reference")
+    if skipped:
+        summary += "; not meshed: " + "; ".join(skipped)
     text = "\n".join(lines) + "\n\n" + summary
     print(text)
     if args.append:

@@ -276,8 +276,19 @@ class LinKernighan:
                         queue.append(v)
         return True
 
+    def _bridge(self, i: int, j: int, k: int) -> list[int]:
+        """Swap the segments at positions i..j-1 and j..k-1 (journalled); their six ends."""
+        t, cost = self.t, self.cost
+        a, b1, b2, c1, c2, d = t[i - 1], t[i], t[j - 1], t[j], t[k - 1], t[k]
+        self.length += cost[a][c1] + cost[c2][b1] + cost[b2][d] - cost[a][b1] - cost[b2][c1] - cost[c2][d]
+        self.journal.append((1, i, j, k))
+        self._swap_segments(i, j, k)
+        return [a, b1, b2, c1, c2, d]
+
     def kick(self, rng: random.Random) -> list[int] | None:
-        """A double bridge of three short consecutive segments; its six ends, or None if no edge."""
+        """A double bridge of three short consecutive segments at a random place; its six ends, or
+        None when 20 tries found none whose new edges all exist (on a meshed part's sparse graph there
+        is none: search_route gives those graphs windows instead)."""
         n, t, cost = self.n, self.t, self.cost
         if n < 8:
             return None
@@ -288,13 +299,8 @@ class LinKernighan:
             j = i + rng.randint(low, span)
             k = min(n - 1, j + rng.randint(low, span))
             a, b1, b2, c1, c2, d = t[i - 1], t[i], t[j - 1], t[j], t[k - 1], t[k]
-            new = (cost[a].get(c1), cost[c2].get(b1), cost[b2].get(d))
-            if None in new:
-                continue
-            self.length += sum(new) - cost[a][b1] - cost[b2][c1] - cost[c2][d]
-            self.journal.append((1, i, j, k))
-            self._swap_segments(i, j, k)
-            return [a, b1, b2, c1, c2, d]
+            if c1 in cost[a] and b1 in cost[c2] and d in cost[b2]:
+                return self._bridge(i, j, k)
         return None
 
 
