@@ -1,9 +1,10 @@
 """Chained Lin–Kernighan on candidate lists: the large search's moves for dense graphs.
 
-Why: on a shortest-path closure (a walk) or a complete matrix, 2-opt + Or-opt stop 2–4 % above
-LKH-3 and CP-SAT windows close only part of that in seconds. Lin–Kernighan moves reach the deep
-sequential k-opt moves those tours need, and kicks (double bridges of short segments) let it
-leave their local optima — Applegate, Cook and Rohe's chained LK, in plain Python:
+Why: on a shortest-path closure (a walk) or a complete matrix, 2-opt + Or-opt and then CP-SAT
+windows stopped 1.4–3.1 % above LKH-3 in 10 s on 1,000-viewpoint walks (bench/RESULTS.md).
+Lin–Kernighan moves reach the deep sequential k-opt moves those tours need, and kicks (double
+bridges of short segments) let it leave their local optima — Applegate, Cook and Rohe's chained
+LK, in plain Python:
 
 - **a move** is a chain of 2-opt flips from a base node t1: remove (t1, e), add (e, c) for a
   candidate c of e, remove (c, d) where d is c's neighbour on e's side, and go on from d while the
@@ -16,8 +17,9 @@ leave their local optima — Applegate, Cook and Rohe's chained LK, in plain Pyt
 - **kicks**: a double bridge of three short consecutive segments, then local search from its six
   ends only; the result is kept when it is no worse, else every flip since the kick is undone.
 
-A flip reverses the shorter side of the cycle in Python lists (the tour and each node's position):
-at 1,000–5,000 nodes that is cheaper than numpy's per-element reads the move evaluation needs.
+A flip reverses the shorter side of the cycle in Python lists (the tour and each node's position).
+Measured: a successor read costs 36 ns from a list and 200 ns from a numpy array, and a move
+evaluation makes dozens of them, while reversing 250 nodes costs 6.5 µs in lists (1.5 in numpy).
 Moves only add candidate edges, and a chain is only closed through an existing edge, so on a
 sparse graph the tour stays a route at every kept step.
 """
@@ -38,7 +40,8 @@ BREADTH = (5, 3, 1)
 MAX_DEPTH = 10
 #: Longest segment an Or-opt move carries.
 OR_MAX = 3
-#: Each of a kick's segments is 1 to this many tour positions long.
+#: Each of a kick's segments is OR_MAX + 1 to this many tour positions long (a shorter one is one
+#: Or-opt move from undoing the kick).
 KICK_SPAN = 30
 #: A move must gain more than this (relative to the mean edge) to count: no float cycling.
 GAIN_EPS = 1e-9
@@ -293,7 +296,7 @@ class LinKernighan:
         if n < 8:
             return None
         span = max(1, min(KICK_SPAN, (n - 2) // 3))
-        low = min(span, OR_MAX + 1)  # a shorter segment is one Or-opt move from undoing the kick
+        low = min(span, OR_MAX + 1)
         for _ in range(20):
             i = rng.randrange(1, n - 2 * span)
             j = i + rng.randint(low, span)
