@@ -9,7 +9,7 @@ rotation–extension for a first Hamiltonian cycle (posa.py), then
 - on a dense graph (a walk's shortest-path closure, a complete matrix): chained Lin–Kernighan on
   candidate lists, each node's few cheapest edges (lk.py) — every double-bridge kick is feasible
   there, and LK's deep moves are what 2-opt + Or-opt + windows lacked (1.1–3 % above LKH-3 on
-  1,000-viewpoint walks before, under 1 % with it; bench/RESULTS.md). Windows take any time left
+  1,000-viewpoint walks before, 0.5–0.8 % with it; bench/RESULTS.md). Windows take any time left
   if no kick is feasible.
 
 It stops early only when the route provably cannot get cheaper (its cost equals the lower bound
