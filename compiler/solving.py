@@ -184,6 +184,8 @@ def _inverted(raw: RawResult, prep: Prepared) -> RawResult:
     plan = raw.plan if raw.plan is not None else (Plan.of_route(raw.order) if raw.order is not None else None)
     if not prep.chain.steps:
         return replace(raw, plan=plan, order=None)
+    if not prep.chain.exact(prep.states):
+        raw = _without_claims(raw, prep)
     bound = raw.bound
     if bound is not None and math.isfinite(bound):
         bound = prep.chain.invert_bound(bound, prep.states)
@@ -203,6 +205,18 @@ def _inverted(raw: RawResult, prep: Prepared) -> RawResult:
                        info={**raw.info, "reason": "the backend's best answer of the reduced problem is no route "
                                                    f"of this one ({', '.join(prep.chain.names)})"})
     return replace(raw, plan=back, order=None, bound=bound)
+
+
+def _without_claims(raw: RawResult, prep: Prepared) -> RawResult:
+    """A backend's answer through a reduction that is not exact (base.py ``exact``): its route
+    stands, its proofs do not — optimal becomes feasible, infeasible unknown, and no bound."""
+    why = (f"solved through an inexact reduction ({', '.join(prep.chain.names)}: the near closure, "
+           "each node's closest nodes only): no optimality, infeasibility or bound is claimed")
+    status = {Status.OPTIMAL: Status.FEASIBLE, Status.INFEASIBLE: Status.UNKNOWN}.get(raw.status, raw.status)
+    info = {**raw.info, "inexact": why}
+    if status is not raw.status:
+        info["reason"] = f"{raw.info.get('reason', raw.status.value)}; {why}"
+    return replace(raw, status=status, bound=None, info=info)
 
 
 def _incumbent_result(instance: Instance, backend) -> RawResult:

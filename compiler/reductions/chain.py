@@ -73,6 +73,9 @@ class Chain:
             plan = step.invert(plan, state)
         return plan, faithful
 
+    def exact(self, states: Sequence[Any]) -> bool:
+        return all(step.exact(state) for step, state in zip(self.steps, states))
+
     def invert_bound(self, bound: float, states: Sequence[Any]) -> float:
         for step, state in zip(reversed(self.steps), reversed(states)):
             bound = step.invert_bound(bound, state)

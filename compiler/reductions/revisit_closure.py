@@ -7,8 +7,13 @@ and expanding each leg along its shortest path gives a walk of the same cost. Co
 costs at least the closure tour of its inspection order, so optima agree.
 
 Not exact with precedence: a leg may pass through a node that must be inspected later (first
-visits inspect). The closure is dense (n² arcs), so it refuses instances above ``MAX_NODES``; the
-native walk MIP (backends/mip/walk.py) stays sparse.
+visits inspect). The closure is dense (n² arcs, an n × n predecessor matrix), so above
+``MAX_NODES`` it is built only for symmetric instances, up to ``NEAR_MAX_NODES``, and then only
+between each node and its ``NEAREST`` closest nodes by path length, and along every edge: the
+*near closure*, O(n · NEAREST) arcs. A near-closure tour is still a walk of the same cost, but the
+best walk may need a leg it dropped, so it is not exact (``exact``): the core then reports no
+optimum, no infeasibility and no bound through it (compiler/solving.py) — it is for the heuristics
+(ortools, lkh); the native walk MIP (backends/mip/walk.py) stays exact and sparse at any size.
 """
 
 from __future__ import annotations
@@ -22,14 +27,22 @@ from ..plan import Plan, first_visits
 from .base import Reduction
 
 MAX_NODES = 2000
+#: The near closure's limits (module docstring): nodes, and closest nodes kept per node.
+NEAR_MAX_NODES = 10_000
+NEAREST = 16
+#: Sources per Dijkstra call when the near closure is built or its legs expanded (a CHUNK × n block).
+CHUNK = 256
 
 
 @dataclass(frozen=True)
 class _State:
-    predecessors: np.ndarray  # (n, n): predecessors[i, j] = the node before j on a shortest i → j path
+    #: (n, n): predecessors[i, j] = the node before j on a shortest i → j path; None for the near
+    #: closure, whose legs are found again from ``graph`` when a plan is inverted.
+    predecessors: np.ndarray | None
     closed: bool
     start: int | None
     grouped: frozenset[int]  # nodes in groups: inspected only when chosen
+    graph: object = None  # the instance's arcs as a scipy CSR matrix (near closure only)
 
 
 class RevisitClosure(Reduction):
@@ -43,10 +56,16 @@ class RevisitClosure(Reduction):
         if ends:  # the closure tour inspects its ends; the walk may only pass an unchosen end
             return (f"{inst.names[ends[0]]} is a fixed end and a member of a group: the closure would force "
                     "its inspection")
-        if inst.n > MAX_NODES:
+        if inst.n > MAX_NODES and not inst.symmetric:
             return (f"the shortest-path closure of {inst.n} nodes has {inst.n * (inst.n - 1):,} arcs; "
-                    f"it is built up to {MAX_NODES} nodes")
+                    f"it is built up to {MAX_NODES} nodes (the near closure above that: symmetric "
+                    "costs only)")
+        if inst.n > NEAR_MAX_NODES:
+            return f"the near closure is built up to {NEAR_MAX_NODES} nodes; this problem has {inst.n}"
         return None
+
+    def exact(self, state: _State) -> bool:
+        return state.predecessors is not None
 
     def apply(self, inst: Instance) -> tuple[Instance, _State]:
         from scipy.sparse import csr_matrix
@@ -55,6 +74,12 @@ class RevisitClosure(Reduction):
         n = inst.n
         # Built from (data, (i, j)), zero-cost arcs stay explicit entries, which csgraph treats as arcs.
         graph = csr_matrix((inst.costs, (inst.tails, inst.heads)), shape=(n, n))
+        grouped = frozenset(v for g in inst.groups for v in g)
+        if n > MAX_NODES:
+            a, b, c = near_pairs(graph, NEAREST)
+            reduced = replace(inst, revisit=False, tails=np.concatenate([a, b]), heads=np.concatenate([b, a]),
+                              costs=np.concatenate([c, c]))
+            return reduced, _State(None, inst.closed, inst.start, grouped, graph)
         dist, pred = shortest_path(graph, method="D", directed=True, return_predecessors=True)
         if inst.symmetric:
             # u→v and v→u are the same path summed in opposite orders: equal up to rounding, which
@@ -62,7 +87,6 @@ class RevisitClosure(Reduction):
             np.minimum(dist, dist.T, out=dist)
         ii, jj = np.nonzero(np.isfinite(dist) & ~np.eye(n, dtype=bool))
         reduced = replace(inst, revisit=False, tails=ii, heads=jj, costs=dist[ii, jj])
-        grouped = frozenset(v for g in inst.groups for v in g)
         return reduced, _State(pred, inst.closed, inst.start, grouped)
 
     def invert(self, plan: Plan, state: _State) -> Plan:
@@ -72,14 +96,61 @@ class RevisitClosure(Reduction):
             if state.closed and state.start is not None and state.start in order:
                 k = order.index(state.start)
                 order = order[k:] + order[:k]
-            walk = expand(order, state.predecessors, state.closed)
+            pred = state.predecessors if state.predecessors is not None else _LegRows(state.graph, order)
+            walk = expand(order, pred, state.closed)
             inspected = set(order)
             routes.append(tuple(v for v in first_visits(walk) if v in inspected))
             walks.append(tuple(walk))
         return Plan(tuple(routes), tuple(walks))
 
 
-def expand(order: list[int], pred: np.ndarray, closed: bool) -> list[int]:
+def near_pairs(graph, nearest: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The near closure of a symmetric CSR graph: pairs (a < b) and their path lengths — each node
+    with its ``nearest`` closest nodes and with every neighbour (so a route of the graph stays a
+    tour of it). Dijkstra from CHUNK sources at a time: memory CHUNK × n, never n × n."""
+    from scipy.sparse.csgraph import dijkstra
+
+    n = graph.shape[0]
+    keep = min(nearest, n - 1)
+    best: dict[tuple[int, int], float] = {}
+    for lo in range(0, n, CHUNK):
+        rows = np.arange(lo, min(n, lo + CHUNK))
+        dist = dijkstra(graph, directed=True, indices=rows)
+        dist[np.arange(len(rows)), rows] = np.inf
+        near = (np.argpartition(dist, keep - 1, axis=1)[:, :keep] if keep > 0
+                else np.empty((len(rows), 0), dtype=np.int64))
+        for r, v in enumerate(rows.tolist()):
+            targets = set(near[r].tolist()) | set(graph.indices[graph.indptr[v]:graph.indptr[v + 1]].tolist())
+            for w in targets:
+                d = dist[r, w]
+                if w != v and np.isfinite(d):
+                    key = (v, w) if v < w else (w, v)
+                    # u→v and v→u: one path summed both ways, equal up to rounding; keep one value
+                    best[key] = min(best.get(key, np.inf), float(d))
+    a = np.fromiter((k[0] for k in best), np.int64, len(best))
+    b = np.fromiter((k[1] for k in best), np.int64, len(best))
+    return a, b, np.fromiter(best.values(), np.float64, len(best))
+
+
+class _LegRows:
+    """``pred[a, v]`` for the near closure: Dijkstra predecessor rows of the legs' first nodes only."""
+
+    def __init__(self, graph, order: list[int]) -> None:
+        from scipy.sparse.csgraph import dijkstra
+
+        sources = sorted(set(order))
+        self.rows: dict[int, np.ndarray] = {}
+        for lo in range(0, len(sources), CHUNK):
+            chunk = sources[lo : lo + CHUNK]
+            _, pred = dijkstra(graph, directed=True, indices=chunk, return_predecessors=True)
+            self.rows.update(zip(chunk, pred))
+
+    def __getitem__(self, key: tuple[int, int]) -> int:
+        a, v = key
+        return int(self.rows[a][v])
+
+
+def expand(order: list[int], pred, closed: bool) -> list[int]:
     """The walk through ``order`` along shortest paths (a closed walk's way back is implied)."""
     if not order:
         return []
