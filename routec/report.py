@@ -98,6 +98,8 @@ def solution_text(sol: Solution) -> str:
     if sol.bound is not None:
         gap = sol.gap
         lines.append(f"  bound {sol.bound:.6g}" + (f"  gap {gap:.2%}" if gap is not None else ""))
+    if sol.info.get("inexact"):
+        lines.append(f"  note  {sol.info['inexact']}")
     for r, route in enumerate(sol.routes):
         who = f"robot {r + 1} " if len(sol.routes) > 1 else ""
         cost = f" (cost {sol.robot_costs[r]:.6g})" if len(sol.routes) > 1 and sol.robot_costs else ""

@@ -99,6 +99,9 @@ def test_a_proof_through_the_near_closure_is_not_claimed(near):
     got = solve(inst, "exact")
     assert got.status is Status.FEASIBLE and got.bound is None
     assert "inexact" in got.info and inst.is_feasible(got.plan)
+    from routec.report import solution_text
+
+    assert "note  solved through an inexact reduction" in solution_text(got)
 
 
 def test_no_tour_of_the_near_closure_is_unknown_not_infeasible(monkeypatch):
