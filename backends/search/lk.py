@@ -63,7 +63,6 @@ class LinKernighan:
     """A Hamiltonian cycle of ``graph`` improved in place by LK chains, Or-opt and kicks."""
 
     def __init__(self, graph: CycleGraph, tour: list[int]) -> None:
-        self.g = graph
         self.n = graph.size
         self.cost = graph.cost
         self.cand = [sorted(nbrs, key=graph.cost[v].__getitem__) for v, nbrs in enumerate(graph.neighbours)]
