@@ -184,8 +184,9 @@ def _inverted(raw: RawResult, prep: Prepared) -> RawResult:
     plan = raw.plan if raw.plan is not None else (Plan.of_route(raw.order) if raw.order is not None else None)
     if not prep.chain.steps:
         return replace(raw, plan=plan, order=None)
-    if not prep.chain.exact(prep.states):
-        raw = _without_claims(raw, prep)
+    inexact = prep.chain.inexact(prep.states)
+    if inexact:
+        raw = _without_claims(raw, inexact)
     bound = raw.bound
     if bound is not None and math.isfinite(bound):
         bound = prep.chain.invert_bound(bound, prep.states)
@@ -207,11 +208,11 @@ def _inverted(raw: RawResult, prep: Prepared) -> RawResult:
     return replace(raw, plan=back, order=None, bound=bound)
 
 
-def _without_claims(raw: RawResult, prep: Prepared) -> RawResult:
-    """A backend's answer through a reduction that is not exact (base.py ``exact``): its route
+def _without_claims(raw: RawResult, inexact: list[str]) -> RawResult:
+    """A backend's answer through a reduction that is not exact (base.py ``inexact``): its route
     stands, its proofs do not — optimal becomes feasible, infeasible unknown, and no bound."""
-    why = (f"solved through an inexact reduction ({', '.join(prep.chain.names)}: the near closure, "
-           "each node's closest nodes only): no optimality, infeasibility or bound is claimed")
+    why = (f"solved through an inexact reduction ({'; '.join(inexact)}): no optimality, infeasibility "
+           "or bound is claimed")
     status = {Status.OPTIMAL: Status.FEASIBLE, Status.INFEASIBLE: Status.UNKNOWN}.get(raw.status, raw.status)
     info = {**raw.info, "inexact": why}
     if status is not raw.status:

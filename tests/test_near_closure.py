@@ -55,7 +55,7 @@ def test_near_closure_keeps_each_nodes_nearest_and_every_edge(monkeypatch):
     monkeypatch.setattr(rc, "MAX_NODES", 10)
     monkeypatch.setattr(rc, "NEAREST", 5)
     reduced, state = RevisitClosure().apply(inst)
-    assert state.predecessors is None and not RevisitClosure().exact(state)
+    assert state.predecessors is None and RevisitClosure().inexact(state)
     assert reduced.symmetric and not reduced.revisit
     arcs = {(int(a), int(b)): float(c) for a, b, c in zip(reduced.tails, reduced.heads, reduced.costs)}
     for (a, b), c in arcs.items():

@@ -61,12 +61,12 @@ class Reduction(ABC):
         unfaithful optimum proves that the original has no plan (the core reports infeasible)."""
         return True
 
-    def exact(self, state: Any) -> bool:
-        """Whether the optima agree for this state (the contract above). A reduction may give a
-        heuristic's view instead (the near closure above 2,000 nodes): its reduced plans still
-        invert to feasible plans at their cost, but the core then claims no optimum, no
-        infeasibility and no bound through it."""
-        return True
+    def inexact(self, state: Any) -> str | None:
+        """None when the optima agree for this state (the contract above), else why they may not.
+        A reduction may give a heuristic's view instead (the near closure above 2,000 nodes): its
+        reduced plans still invert to feasible plans at their cost, but the core then claims no
+        optimum, no infeasibility and no bound through it (compiler/solving.py)."""
+        return None
 
     def invert_bound(self, bound: float, state: Any) -> float:
         """A lower bound of the reduced instance as a lower bound of the original."""

@@ -73,8 +73,9 @@ class Chain:
             plan = step.invert(plan, state)
         return plan, faithful
 
-    def exact(self, states: Sequence[Any]) -> bool:
-        return all(step.exact(state) for step, state in zip(self.steps, states))
+    def inexact(self, states: Sequence[Any]) -> list[str]:
+        """Why each step that is not exact for its state may lose the optimum (none: exact)."""
+        return [why for step, state in zip(self.steps, states) if (why := step.inexact(state))]
 
     def invert_bound(self, bound: float, states: Sequence[Any]) -> float:
         for step, state in zip(reversed(self.steps), reversed(states)):

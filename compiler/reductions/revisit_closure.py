@@ -11,13 +11,14 @@ visits inspect). The closure is dense (n² arcs, an n × n predecessor matrix), 
 ``MAX_NODES`` it is built only for symmetric instances, up to ``NEAR_MAX_NODES``, and then only
 between each node and its ``NEAREST`` closest nodes by path length, and along every edge: the
 *near closure*, O(n · NEAREST) arcs. A near-closure tour is still a walk of the same cost, but the
-best walk may need a leg it dropped, so it is not exact (``exact``): the core then reports no
+best walk may need a leg it dropped, so it is not exact (``inexact``): the core then reports no
 optimum, no infeasibility and no bound through it (compiler/solving.py) — it is for the heuristics
 (ortools, lkh); the native walk MIP (backends/mip/walk.py) stays exact and sparse at any size.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -64,8 +65,11 @@ class RevisitClosure(Reduction):
             return f"the near closure is built up to {NEAR_MAX_NODES} nodes; this problem has {inst.n}"
         return None
 
-    def exact(self, state: _State) -> bool:
-        return state.predecessors is not None
+    def inexact(self, state: _State) -> str | None:
+        if state.predecessors is not None:
+            return None
+        return (f"the near closure of more than {MAX_NODES} nodes: each node joined only to its {NEAREST} "
+                "closest nodes and its neighbours")
 
     def apply(self, inst: Instance) -> tuple[Instance, _State]:
         from scipy.sparse import csr_matrix
@@ -96,7 +100,7 @@ class RevisitClosure(Reduction):
             if state.closed and state.start is not None and state.start in order:
                 k = order.index(state.start)
                 order = order[k:] + order[:k]
-            pred = state.predecessors if state.predecessors is not None else _LegRows(state.graph, order)
+            pred = state.predecessors if state.predecessors is not None else _LegRows(state.graph, order, state.closed)
             walk = expand(order, pred, state.closed)
             inspected = set(order)
             routes.append(tuple(v for v in first_visits(walk) if v in inspected))
@@ -133,21 +137,33 @@ def near_pairs(graph, nearest: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 class _LegRows:
-    """``pred[a, v]`` for the near closure: Dijkstra predecessor rows of the legs' first nodes only."""
+    """``pred[a, v]`` for the near closure, along each leg a → b of ``order`` only: Dijkstra from
+    CHUNK legs' first nodes at a time, keeping the predecessors on each leg's path (memory O(walk),
+    where keeping the rows would be n × n again)."""
 
-    def __init__(self, graph, order: list[int]) -> None:
+    def __init__(self, graph, order: list[int], closed: bool) -> None:
         from scipy.sparse.csgraph import dijkstra
 
-        sources = sorted(set(order))
-        self.rows: dict[int, np.ndarray] = {}
-        for lo in range(0, len(sources), CHUNK):
-            chunk = sources[lo : lo + CHUNK]
-            _, pred = dijkstra(graph, directed=True, indices=chunk, return_predecessors=True)
-            self.rows.update(zip(chunk, pred))
+        legs = _legs(order, closed)
+        self.rows: dict[int, dict[int, int]] = {}
+        for lo in range(0, len(legs), CHUNK):
+            chunk = legs[lo : lo + CHUNK]
+            _, pred = dijkstra(graph, directed=True, indices=[a for a, _ in chunk], return_predecessors=True)
+            for row, (a, b) in zip(pred, chunk):
+                on_path, v = {}, b
+                while v != a and v >= 0:
+                    on_path[v] = int(row[v])
+                    v = on_path[v]
+                self.rows[a] = on_path
 
     def __getitem__(self, key: tuple[int, int]) -> int:
         a, v = key
-        return int(self.rows[a][v])
+        return self.rows[a].get(v, -9999)  # scipy's "no predecessor"
+
+
+def _legs(order: list[int], closed: bool) -> list[tuple[int, int]]:
+    """The consecutive (from, to) pairs of ``order``, with the way back of a closed one."""
+    return list(itertools.pairwise(order)) + ([(order[-1], order[0])] if closed and len(order) > 1 else [])
 
 
 def expand(order: list[int], pred, closed: bool) -> list[int]:
@@ -155,7 +171,7 @@ def expand(order: list[int], pred, closed: bool) -> list[int]:
     if not order:
         return []
     walk = [order[0]]
-    legs = list(zip(order, order[1:])) + ([(order[-1], order[0])] if closed and len(order) > 1 else [])
+    legs = _legs(order, closed)
     for k, (a, b) in enumerate(legs):
         leg = _path(pred, a, b)
         if leg is None:  # no path: keep the jump so the evaluator rejects the walk
