@@ -5,9 +5,10 @@ Why a second path: above ``LARGE_NODES`` nodes the routing model's own search st
 backtracking, and one CP-SAT circuit over every arc needs minutes — measured on a generated
 1,000-node panel (2,500 edges): no route at all in 30 s. Here (backends/search/large.py):
 
-1. the first route is the caller's warm start if it is a route, else Pósa rotation–extension on
-   the undirected view (up to ``CONSTRUCT_SHARE`` of the time), else CP-SAT's ``AddCircuit`` over
-   the same arcs for the rest of the time;
+1. the first route is the caller's warm start if it is a route, else (on a sparse graph with
+   varied costs) the cheapest 2-matching with its cycles patched into one (search/matching.py),
+   else Pósa rotation–extension on the undirected view (up to ``CONSTRUCT_SHARE`` of the time),
+   else CP-SAT's ``AddCircuit`` over the same arcs for the rest of the time;
 2. on a sparse graph, 2-opt and Or-opt with neighbour lists and don't-look bits bring it to a
    local optimum, then CP-SAT re-solves windows of ~20–120 nearby nodes exactly (every k-opt move
    inside a window) until the time limit;
@@ -31,8 +32,7 @@ from routec.compiler.instance import Instance
 from routec.compiler.solution import RawResult, Status
 
 from ..search.graph import CycleView, cycle_view
-from ..search.large import search_route
-from ..search.posa import hamiltonian_cycle
+from ..search.large import first_cycle, search_route
 
 #: From this many nodes on, undirected instances take this path.
 LARGE_NODES = 400
@@ -63,9 +63,11 @@ def solve_large(backend: Any, instance: Instance, view: CycleView, limit: float,
         initial = list(warm_start) if ok else None
         info["warm_start"] = "used" if ok else "not a route of this problem: ignored"
     if initial is None:
-        tour = hamiltonian_cycle(view.graph, t0 + CONSTRUCT_SHARE * limit, seed=seed, stop=stop_requested)
+        tour, how = first_cycle(view.graph, deadline, t0 + CONSTRUCT_SHARE * limit, seed=seed, stop=stop_requested)
+        built_by = how.pop("first_cycle")
+        info.update(how)
         if tour is not None:
-            initial, info["first_route"] = view.order(tour), "Pósa rotation-extension"
+            initial, info["first_route"] = view.order(tour), built_by
         elif not stop_requested():
             order, proven_none = circuit_route(instance, deadline - time.perf_counter(), seed=seed)
             if proven_none:  # a heuristic claims no proofs: unknown, with the reason

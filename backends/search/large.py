@@ -1,7 +1,10 @@
 """The large-instance route search: construction, local search, CP-SAT windows — to a deadline.
 
-One entry point, ``search_route``, for any instance with an undirected view (graph.py): Pósa
-rotation–extension for a first Hamiltonian cycle (posa.py), then
+One entry point, ``search_route``, for any instance with an undirected view (graph.py). The first
+Hamiltonian cycle of a sparse graph with varied costs is the cheapest 2-matching, patched
+(matching.py); Pósa rotation–extension (posa.py) builds it when that fails and on every other
+graph (a dense one, or unit costs: any cycle is optimal there, and a 2-matching's cycles do not
+join on 3-regular graphs). Then
 
 - on a sparse graph (an inspection part's neighbour graph): 2-opt + Or-opt to a local optimum
   (local.py), then CP-SAT re-solves of small windows (windows.py) until the deadline — improving
@@ -27,11 +30,15 @@ from dataclasses import dataclass, field
 from .graph import CycleGraph, CycleView, cycle_view
 from .lk import chained_lk
 from .local import improve_tour
+from .matching import matching_cycle
 from .posa import hamiltonian_cycle
 from .windows import improve_windows
 
 #: Share of the time the local search may use before the windows start (it usually needs less).
 LOCAL_SHARE = 0.2
+#: Share of the time the 2-matching start may take (its MILP's time limit), and at most this many seconds.
+MATCHING_SHARE = 0.15
+MATCHING_SECONDS = 15.0
 #: Above this mean degree the search runs on candidate lists: each node's CANDIDATES cheapest edges.
 DENSE_DEGREE = 24
 CANDIDATES = 10
@@ -62,6 +69,39 @@ def lower_bound(graph: CycleGraph) -> float:
     return total
 
 
+def _matching_pays(graph: CycleGraph) -> bool:
+    """Whether the first cycle should come from a 2-matching: a sparse graph whose edges do not all
+    cost the same (zero-cost hub edges aside)."""
+    if graph.mean_degree() > DENSE_DEGREE:
+        return False
+    first = None
+    for nbrs in graph.cost:
+        for c in nbrs.values():
+            if c == 0:
+                continue
+            if first is None:
+                first = c
+            elif c != first:
+                return True
+    return False
+
+
+def first_cycle(graph: CycleGraph, deadline: float, posa_deadline: float, seed: int = 0,
+                stop: Callable[[], bool] | None = None) -> tuple[list[int] | None, dict]:
+    """A first Hamiltonian cycle of ``graph``, and notes on how it was built (module docstring):
+    the patched 2-matching (``MATCHING_SHARE`` of the time) where it pays, else or failing that
+    Pósa rotation–extension until ``posa_deadline``."""
+    notes: dict = {}
+    if _matching_pays(graph):
+        now = time.perf_counter()
+        budget = min(MATCHING_SECONDS, MATCHING_SHARE * (deadline - now))
+        tour, notes = matching_cycle(graph, min(deadline, now + budget))
+        if tour is not None:
+            return tour, {**notes, "first_cycle": "patched 2-matching"}
+    tour = hamiltonian_cycle(graph, posa_deadline, seed=seed, stop=stop)
+    return tour, {**notes, "first_cycle": "Pósa rotation-extension"}
+
+
 def search_route(
     inst,
     deadline: float,
@@ -85,8 +125,8 @@ def search_route(
     if tour is not None and not graph.is_cycle(tour):
         tour = None
     if tour is None:
-        tour = hamiltonian_cycle(graph, deadline, seed=seed, stop=stop)
-        notes["construction_s"] = round(time.perf_counter() - t0, 3)
+        tour, how = first_cycle(graph, deadline, deadline, seed=seed, stop=stop)
+        notes.update(how, construction_s=round(time.perf_counter() - t0, 3))
         if tour is None:
             return LargeSearch(None, "interrupted" if stopped() else "no Hamiltonian cycle found in time", notes)
     if on_improve is not None:

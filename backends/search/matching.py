@@ -1,0 +1,220 @@
+"""A first Hamiltonian cycle for sparse graphs: the cheapest 2-matching, its cycles patched into one.
+
+Why: on a meshed part's neighbour graph the windows (windows.py) stop at a window-local optimum
+that depends on where they start. From Pósa's first cycle (20 % above the optimum) they ended
+1.2 % above LKH-3 on bumper (1,028 viewpoints, 10 s) and 2.2–2.6 % on its 1,996-viewpoint mesh
+(60 s). The cheapest 2-matching — every node on exactly two edges — is the degree part of the
+TSP's LP, made integral: on those meshes it costs 0.3–0.7 % less than LKH-3's route and falls
+apart into 4–60 cycles, which join at a small price. Started there, the same windows ended
+0.2 % and 0.9 % above LKH-3 (bench/RESULTS.md, "2-matching start").
+
+- **The 2-matching** is a MILP over the edges (degree 2 at every node), solved by scipy's
+  ``milp`` (HiGHS): 0.3 s at 1,000 nodes, 2.6 s at 2,000. CP-SAT needed twice as long on two
+  workers, and ten times as long on one.
+- **Patching**: the smallest cycle joins another by the cheapest 2-exchange — remove (a, b) of
+  it and (c, d) of the other, add (a, d) and (b, c). A cycle with no such exchange waits for its
+  neighbours to grow; when no cycle has one, one join takes a missing edge, and Lin–Kernighan
+  (lk.py) on costs where missing edges cost more than any route removes it. A cycle that is still
+  not one of the graph's after LK from every node is dropped (the caller falls back to Pósa).
+
+Memory is O(edges).
+"""
+
+from __future__ import annotations
+
+import time
+from functools import cached_property
+
+import numpy as np
+
+from .graph import CycleGraph
+from .lk import LinKernighan
+
+
+def two_matching(graph: CycleGraph, deadline: float) -> list[list[int]] | None:
+    """The cycles of the cheapest 2-matching of ``graph`` found by ``deadline``, else None."""
+    from scipy.optimize import Bounds, LinearConstraint, milp
+    from scipy.sparse import csr_matrix
+
+    n = graph.size
+    us, vs, cs = [], [], []
+    for u, nbrs in enumerate(graph.cost):
+        for v, c in nbrs.items():
+            if u < v:
+                us.append(u)
+                vs.append(v)
+                cs.append(c)
+    m = len(cs)
+    seconds = deadline - time.perf_counter()
+    if m == 0 or seconds <= 0:
+        return None
+    degree = csr_matrix((np.ones(2 * m), (np.concatenate([us, vs]), np.tile(np.arange(m), 2))), shape=(n, m))
+    out = milp(np.asarray(cs, float), constraints=LinearConstraint(degree, 2, 2), integrality=np.ones(m),
+               bounds=Bounds(0, 1), options={"time_limit": seconds})
+    if out.x is None:
+        return None
+    on = np.flatnonzero(out.x > 0.5)
+    adj: list[list[int]] = [[] for _ in range(n)]
+    for k in on.tolist():
+        adj[us[k]].append(vs[k])
+        adj[vs[k]].append(us[k])
+    if any(len(a) != 2 for a in adj):
+        return None
+    return _cycles(adj)
+
+
+def _cycles(adj: list[list[int]]) -> list[list[int]]:
+    seen = [False] * len(adj)
+    out = []
+    for s in range(len(adj)):
+        if seen[s]:
+            continue
+        cycle, prev, v = [s], s, adj[s][0]
+        seen[s] = True
+        while v != s:
+            cycle.append(v)
+            seen[v] = True
+            a, b = adj[v]
+            prev, v = v, (b if a == prev else a)
+        out.append(cycle)
+    return out
+
+
+#: Seconds the repair of missing-edge joins may take at least (past the matching's deadline).
+REPAIR_SECONDS = 0.5
+
+
+class _Patch:
+    """Cycles joined one 2-exchange at a time (module docstring)."""
+
+    def __init__(self, graph: CycleGraph, cycles: list[list[int]]) -> None:
+        self.cost = graph.cost
+        self.members = {k: list(c) for k, c in enumerate(cycles)}
+        self.of = [0] * graph.size
+        self.nxt = [0] * graph.size
+        self.prv = [0] * graph.size
+        for k, c in self.members.items():
+            self._link(k, c)
+        #: Joins made through an edge the graph lacks: their ends, for LK to start from.
+        self.missing: list[int] = []
+
+    def _link(self, k: int, cycle: list[int]) -> None:
+        for a, b in zip(cycle, cycle[1:] + cycle[:1]):
+            self.of[a], self.nxt[a], self.prv[b] = k, b, a
+
+    def _edge(self, a: int, b: int) -> float | None:
+        return self.cost[a].get(b)
+
+    def best_join(self, k: int, loose: bool = False) -> tuple[float, tuple[int, int, int, int]] | None:
+        """The cheapest exchange joining cycle ``k`` to another: (added − removed, (a, b, c, d)).
+
+        ``loose`` also allows (b, c) to be missing (counted at the longest edge's cost)."""
+        cost, of, nxt, prv = self.cost, self.of, self.nxt, self.prv
+        best, best_delta = None, float("inf")
+        for a in self.members[k]:
+            ca = cost[a]
+            for b in (nxt[a], prv[a]):
+                ab = ca.get(b, self.top)  # removing a missing edge gains as much as adding one costs
+                for d, ad in ca.items():
+                    if of[d] == k:
+                        continue
+                    for c in (nxt[d], prv[d]):
+                        bc = cost[b].get(c)
+                        if bc is None:
+                            if not loose:
+                                continue
+                            bc = self.top
+                        delta = ad + bc - ab - cost[c].get(d, self.top)
+                        if delta < best_delta:
+                            best, best_delta = (a, b, c, d), delta
+        return None if best is None else (best_delta, best)
+
+    @cached_property
+    def top(self) -> float:
+        """The longest edge: the price of a missing one while patching."""
+        return max((c for nbrs in self.cost for c in nbrs.values()), default=1.0)
+
+    def join(self, k: int, move: tuple[int, int, int, int]) -> None:
+        """Remove (a, b) of cycle k and (c, d) of d's cycle; add (a, d) and (b, c)."""
+        a, b, c, d = move
+        other = self.of[d]
+        mine, theirs = self.members[k], self.members.pop(other)
+        path = _opened(mine, a, b)  # a … b
+        rest = _opened(theirs, d, c)  # d … c
+        joined = path[::-1] + rest  # b … a d … c, closed by (c, b)
+        self.members[k] = joined
+        self._link(k, joined)
+        if c not in self.cost[b]:
+            self.missing += [b, c]
+
+    def run(self) -> list[int] | None:
+        """One cycle through every node (maybe through missing edges), or None if none joins."""
+        while len(self.members) > 1:
+            for loose in (False, True):
+                move = None
+                for k in sorted(self.members, key=lambda k: len(self.members[k])):
+                    found = self.best_join(k, loose)
+                    if found is not None:
+                        move = (k, found[1])
+                        break
+                if move is not None:
+                    break
+            if move is None:
+                return None
+            self.join(*move)
+        (tour,) = self.members.values()
+        return tour
+
+
+def _opened(cycle: list[int], first: int, last: int) -> list[int]:
+    """``cycle`` as a path from ``first`` to its tour neighbour ``last``."""
+    i = cycle.index(first)
+    path = cycle[i:] + cycle[:i]
+    if len(path) > 1 and path[1] == last:
+        path = [path[0]] + path[1:][::-1]
+    return path
+
+
+class _PricedMissing(dict):
+    """A node's edge costs, where a missing edge costs ``big`` (more than any route)."""
+
+    __slots__ = ("big",)
+
+    def __missing__(self, key: int) -> float:
+        return self.big
+
+
+def repaired(graph: CycleGraph, tour: list[int], ends: list[int], deadline: float | None = None) -> list[int] | None:
+    """``tour`` with its missing edges removed by LK under big-M costs, or None if some remain.
+
+    LK starts from the missing edges' ends; if one is left, from every node (until ``deadline``)."""
+    big = 2.0 * sum(max(nbrs.values(), default=0.0) for nbrs in graph.cost) + 1.0
+    priced = []
+    for nbrs in graph.cost:
+        d = _PricedMissing(nbrs)
+        d.big = big
+        priced.append(d)
+    lk = LinKernighan(CycleGraph(graph.size, priced, graph.lists), tour)
+    lk.optimise(active=ends)
+    if not graph.is_cycle(lk.t):
+        lk.optimise(deadline=deadline)
+    return lk.t if graph.is_cycle(lk.t) else None
+
+
+def matching_cycle(graph: CycleGraph, deadline: float) -> tuple[list[int] | None, dict]:
+    """A Hamiltonian cycle of ``graph`` from its cheapest 2-matching (module docstring), and notes."""
+    t0 = time.perf_counter()
+    cycles = two_matching(graph, deadline)
+    notes: dict = {"matching_s": round(time.perf_counter() - t0, 3)}
+    if cycles is None:
+        return None, notes
+    notes["matching_cycles"] = len(cycles)
+    patch = _Patch(graph, cycles)
+    tour = patch.run()
+    if tour is not None and not graph.is_cycle(tour):
+        notes["matching_missing_joins"] = len(patch.missing) // 2
+        tour = repaired(graph, tour, patch.missing, max(deadline, time.perf_counter() + REPAIR_SECONDS))
+    if tour is not None and not graph.is_cycle(tour):
+        tour = None
+    notes["matching_patch_s"] = round(time.perf_counter() - t0 - notes["matching_s"], 3)
+    return tour, notes
