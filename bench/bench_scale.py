@@ -13,7 +13,8 @@ Instances (written to --workdir, default a temporary folder):
 - ``--parts N``: every CAD part of examples/parts (and ../shared/data/meshes) meshed to about N
   viewpoints by ``routec mesh`` — a route where the mesher finds one, else a walk (``revisit
   allowed``: the search runs on the shortest-path closure) — with ``ortools`` over several seeds
-  and, with ``--ortools-anchor``, the previous search (``ROUTEC_CHAINED_LK=0``) in the same run.
+  and, with ``--ortools-anchor``, the previous search in the same run (``ROUTEC_MATCHING_START=0``:
+  every first cycle from Pósa, as before the 2-matching start).
 
 Every solve is a separate ``routec solve FILE --backend B --time-limit S --json`` process, so the
 figures are what a user gets (parse, lower, reductions, solve, verification) and its peak
@@ -237,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ortools-seconds", type=float, default=10.0, help="ortools limit of --parts")
     p.add_argument("--seeds", nargs="*", type=int, default=[0, 1], help="ortools seeds of --parts")
     p.add_argument("--ortools-anchor", action="store_true",
-                   help="--parts: also run ortools as before chained LK (ROUTEC_CHAINED_LK=0), in the same run")
+                   help="--parts: also run ortools as before the 2-matching start (ROUTEC_MATCHING_START=0), in the same run")
     p.add_argument("--tsplib", action="store_true",
                    help="instead: mip:highs on every ../shared/data/tsplib instance up to 200 nodes")
     args = p.parse_args(argv)
@@ -272,8 +273,9 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-#: The anchor of ``--ortools-anchor``: the large search before chained Lin–Kernighan.
-NO_LK_ENV = {"ROUTEC_CHAINED_LK": "0"}
+#: The anchor of ``--ortools-anchor``: the large search before the 2-matching start (the figures of
+#: "Chained Lin–Kernighan on dense graphs" in RESULTS.md took ``ROUTEC_CHAINED_LK=0``, the one before).
+ANCHOR_ENV = {"ROUTEC_MATCHING_START": "0"}
 
 
 def part_files() -> list[Path]:
@@ -300,7 +302,7 @@ def parts_table(args, argv) -> int:
         " | ortools / LKH-3 (worst seed) |"
     lines = [head, "|---|---|---|---|---|---|"]
     if args.ortools_anchor:
-        lines = [head + " before chained LK: cost | before / LKH-3 (worst) |", lines[1] + "---|---|"]
+        lines = [head + " Pósa start (anchor): cost | anchor / LKH-3 (worst) |", lines[1] + "---|---|"]
     worst: list[float] = []
     skipped: list[str] = []
     for target in args.parts:
@@ -322,7 +324,7 @@ def parts_table(args, argv) -> int:
                 worst.append(ratio)
             lines.append(f"| {part.name} | {nodes} | {kind} | {fmt(lkh.get('cost'), 3)} | {now} | {fmt(ratio, 4)} |")
             if args.ortools_anchor:
-                before, before_ratio = seeded_costs(out, args, lkh.get("cost"), NO_LK_ENV)
+                before, before_ratio = seeded_costs(out, args, lkh.get("cost"), ANCHOR_ENV)
                 lines[-1] += f" {before} | {fmt(before_ratio, 4)} |"
             print(lines[-1], flush=True)
     summary = (f"worst ortools / LKH-3 over {len(worst)} parts: {max(worst):.4f}" if worst else "no LKH-3 reference")

@@ -39,6 +39,9 @@ LOCAL_SHARE = 0.2
 #: Share of the time the 2-matching start may take (its MILP's time limit), and at most this many seconds.
 MATCHING_SHARE = 0.15
 MATCHING_SECONDS = 15.0
+#: ``ROUTEC_MATCHING_START=0`` starts every graph from Pósa's cycle, as before the 2-matching start
+#: (the benchmarks' same-run anchor).
+MATCHING_ENV = "ROUTEC_MATCHING_START"
 #: Above this mean degree the search runs on candidate lists: each node's CANDIDATES cheapest edges.
 DENSE_DEGREE = 24
 CANDIDATES = 10
@@ -72,7 +75,7 @@ def lower_bound(graph: CycleGraph) -> float:
 def _matching_pays(graph: CycleGraph) -> bool:
     """Whether the first cycle should come from a 2-matching: a sparse graph whose edges do not all
     cost the same (zero-cost hub edges aside)."""
-    if graph.mean_degree() > DENSE_DEGREE:
+    if os.environ.get(MATCHING_ENV, "1") == "0" or graph.mean_degree() > DENSE_DEGREE:
         return False
     first = None
     for nbrs in graph.cost:
