@@ -101,8 +101,8 @@ class Incumbent:
     def construct(self, search_until: float, improve_until: float | None = None) -> bool:
         """Offer a constructed first route: path search until ``search_until``, then local search.
 
-        From ``LARGE_NODES`` nodes on, undirected problems use the large search instead (Pósa
-        construction, then windows or chained LK; search/large.py) until ``improve_until``: the depth-first
+        From ``LARGE_NODES`` nodes on, undirected problems use the large search instead (a patched
+        2-matching or Pósa construction, then windows or chained LK; search/large.py) until ``improve_until``: the depth-first
         path search rarely finds a route there, and a good incumbent is the MIP's cutoff.
         """
         inst = self.form.instance
