@@ -102,9 +102,6 @@ class _Patch:
         for a, b in zip(cycle, cycle[1:] + cycle[:1]):
             self.of[a], self.nxt[a], self.prv[b] = k, b, a
 
-    def _edge(self, a: int, b: int) -> float | None:
-        return self.cost[a].get(b)
-
     def best_join(self, k: int, loose: bool = False) -> tuple[float, tuple[int, int, int, int]] | None:
         """The cheapest exchange joining cycle ``k`` to another: (added − removed, (a, b, c, d)).
 
