@@ -132,3 +132,33 @@ def test_search_route_starts_a_generated_panel_from_the_matching():
     assert result.notes["first_cycle"] == "patched 2-matching"
     assert result.order is not None and inst.is_feasible(result.order)
     assert inst.cost(result.order) <= firsts[0] + 1e-9
+
+
+def test_two_matching_returns_at_once_when_stopped():
+    """Tests that a stop request (Ctrl-C) ends the wait for the MILP within a poll, not at its limit."""
+    g = geometric_graph(1200, 5, 0)
+    t0 = time.perf_counter()
+    assert two_matching(g, t0 + 2.0, stop=lambda: True) is None
+    assert time.perf_counter() - t0 < 0.5
+
+
+def test_a_stop_during_the_matching_still_reports_posas_route(monkeypatch):
+    """Tests that Ctrl-C while the MILP runs (simulated: the matching returns nothing and the stop
+    flag is up) leaves the quick Pósa cycle built before it as the route, reason "interrupted"."""
+    pytest.importorskip("ortools")
+    from routec.backends.search import large
+    from routec.compiler.lower import lower
+
+    from routec.generate import generate
+
+    pressed: list[bool] = []
+
+    def interrupted_matching(graph, deadline, stop):
+        pressed.append(True)
+        return None, {"matching_s": 0.0}
+
+    monkeypatch.setattr(large, "matching_cycle", interrupted_matching)
+    inst = lower(generate("panel", 500, 1250, seed=1))
+    result = search_route(inst, time.perf_counter() + 30, stop=lambda: bool(pressed))
+    assert pressed and result.order is not None and inst.is_feasible(result.order)
+    assert result.reason == "interrupted" and result.notes["first_cycle"] == large.POSA

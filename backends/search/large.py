@@ -39,6 +39,9 @@ LOCAL_SHARE = 0.2
 #: Share of the time the 2-matching start may take (its MILP's time limit), and at most this many seconds.
 MATCHING_SHARE = 0.15
 MATCHING_SECONDS = 15.0
+#: Share of that budget Pósa may take first, for a route while the MILP runs.
+QUICK_SHARE = 0.2
+POSA = "Pósa rotation-extension"
 #: ``ROUTEC_MATCHING_START=0`` starts every graph from Pósa's cycle, as before the 2-matching start
 #: (the benchmarks' same-run anchor).
 MATCHING_ENV = "ROUTEC_MATCHING_START"
@@ -93,16 +96,22 @@ def first_cycle(graph: CycleGraph, deadline: float, posa_deadline: float, seed: 
                 stop: Callable[[], bool] | None = None) -> tuple[list[int] | None, dict]:
     """A first Hamiltonian cycle of ``graph``, and notes on how it was built (module docstring):
     the patched 2-matching (``MATCHING_SHARE`` of the time) where it pays, else or failing that
-    Pósa rotation–extension until ``posa_deadline``."""
-    notes: dict = {}
-    if _matching_pays(graph):
-        now = time.perf_counter()
-        budget = min(MATCHING_SECONDS, MATCHING_SHARE * (deadline - now))
-        tour, notes = matching_cycle(graph, min(deadline, now + budget))
-        if tour is not None:
-            return tour, {**notes, "first_cycle": "patched 2-matching"}
-    tour = hamiltonian_cycle(graph, posa_deadline, seed=seed, stop=stop)
-    return tour, {**notes, "first_cycle": "Pósa rotation-extension"}
+    Pósa rotation–extension until ``posa_deadline``.
+
+    Pósa also runs briefly before the 2-matching (``QUICK_SHARE`` of its budget; a few hundredths
+    of a second on a meshed part), so that a Ctrl-C during the MILP still has a route to report.
+    """
+    if not _matching_pays(graph):
+        return hamiltonian_cycle(graph, posa_deadline, seed=seed, stop=stop), {"first_cycle": POSA}
+    now = time.perf_counter()
+    budget = min(MATCHING_SECONDS, MATCHING_SHARE * (deadline - now))
+    quick = hamiltonian_cycle(graph, min(posa_deadline, now + QUICK_SHARE * budget), seed=seed, stop=stop)
+    tour, notes = matching_cycle(graph, min(deadline, now + budget), stop)
+    if tour is not None and (quick is None or graph.tour_cost(tour) <= graph.tour_cost(quick)):
+        return tour, {**notes, "first_cycle": "patched 2-matching"}
+    if quick is None:
+        quick = hamiltonian_cycle(graph, posa_deadline, seed=seed, stop=stop)
+    return quick, {**notes, "first_cycle": POSA}
 
 
 def search_route(

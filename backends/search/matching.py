@@ -8,9 +8,10 @@ TSP's LP, made integral: on those meshes it costs 0.3–0.7 % less than LKH-3's 
 apart into 4–60 cycles, which join at a small price. Started there, the same windows ended
 0.2 % and 0.9 % above LKH-3 (bench/RESULTS.md, "2-matching start").
 
-- **The 2-matching** is a MILP over the edges (degree 2 at every node), solved by scipy's
-  ``milp`` (HiGHS): 0.3 s at 1,000 nodes, 2.6 s at 2,000. CP-SAT needed twice as long on two
-  workers, and ten times as long on one.
+- **The 2-matching** is a MILP over the edges (degree 2 at every node), solved by HiGHS: 0.3 s
+  at 1,000 nodes, 2.6 s at 2,000. CP-SAT needed twice as long on two workers, and ten times as
+  long on one. HiGHS' interrupt callback stops it at Ctrl-C (scipy's ``milp``, the same solver,
+  has no such hook).
 - **Patching**: the smallest cycle joins another by the cheapest 2-exchange — remove (a, b) of
   it and (c, d) of the other, add (a, d) and (b, c). A cycle with no such exchange waits for its
   neighbours to grow; when no cycle has one, one join takes a missing edge, and Lin–Kernighan
@@ -23,6 +24,7 @@ Memory is O(edges).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from functools import cached_property
 
 import numpy as np
@@ -30,11 +32,16 @@ import numpy as np
 from .graph import CycleGraph
 from .lk import LinKernighan
 
+#: Seconds the repair of missing-edge joins may take at least (past the matching's deadline).
+REPAIR_SECONDS = 0.5
 
-def two_matching(graph: CycleGraph, deadline: float) -> list[list[int]] | None:
-    """The cycles of the cheapest 2-matching of ``graph`` found by ``deadline``, else None."""
-    from scipy.optimize import Bounds, LinearConstraint, milp
-    from scipy.sparse import csr_matrix
+
+def two_matching(graph: CycleGraph, deadline: float, stop: Callable[[], bool] | None = None) -> list[list[int]] | None:
+    """The cycles of the cheapest 2-matching of ``graph`` found by ``deadline``, else None (also
+    when ``stop()`` turns true first: HiGHS' interrupt callback asks it)."""
+    import highspy
+
+    from ..mip.solvers import new_highs
 
     n = graph.size
     us, vs, cs = [], [], []
@@ -48,12 +55,32 @@ def two_matching(graph: CycleGraph, deadline: float) -> list[list[int]] | None:
     seconds = deadline - time.perf_counter()
     if m == 0 or seconds <= 0:
         return None
-    degree = csr_matrix((np.ones(2 * m), (np.concatenate([us, vs]), np.tile(np.arange(m), 2))), shape=(n, m))
-    out = milp(np.asarray(cs, float), constraints=LinearConstraint(degree, 2, 2), integrality=np.ones(m),
-               bounds=Bounds(0, 1), options={"time_limit": seconds})
-    if out.x is None:
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = m, n
+    lp.col_cost_ = np.asarray(cs, float)
+    lp.col_lower_, lp.col_upper_ = np.zeros(m), np.ones(m)
+    lp.row_lower_ = lp.row_upper_ = np.full(n, 2.0)
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise  # column k: its two end nodes
+    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = m, n
+    lp.a_matrix_.start_ = np.arange(0, 2 * m + 1, 2, dtype=np.int32)
+    lp.a_matrix_.index_ = np.column_stack([us, vs]).ravel().astype(np.int32)
+    lp.a_matrix_.value_ = np.ones(2 * m)
+    lp.integrality_ = [highspy.HighsVarType.kInteger] * m
+    h = new_highs()
+    h.passModel(lp)
+    h.setOptionValue("time_limit", seconds)
+
+    def check(event) -> None:
+        if time.perf_counter() >= deadline or (stop is not None and stop()):
+            event.interrupt()
+
+    h.cbSimplexInterrupt += check
+    h.cbMipInterrupt += check
+    h.run()
+    if h.getInfo().primal_solution_status != 2 or (stop is not None and stop()):
         return None
-    on = np.flatnonzero(out.x > 0.5)
+    x = np.asarray(h.getSolution().col_value)
+    on = np.flatnonzero(x > 0.5)
     adj: list[list[int]] = [[] for _ in range(n)]
     for k in on.tolist():
         adj[us[k]].append(vs[k])
@@ -78,10 +105,6 @@ def _cycles(adj: list[list[int]]) -> list[list[int]]:
             prev, v = v, (b if a == prev else a)
         out.append(cycle)
     return out
-
-
-#: Seconds the repair of missing-edge joins may take at least (past the matching's deadline).
-REPAIR_SECONDS = 0.5
 
 
 class _Patch:
@@ -198,10 +221,11 @@ def repaired(graph: CycleGraph, tour: list[int], ends: list[int], deadline: floa
     return lk.t if graph.is_cycle(lk.t) else None
 
 
-def matching_cycle(graph: CycleGraph, deadline: float) -> tuple[list[int] | None, dict]:
+def matching_cycle(graph: CycleGraph, deadline: float,
+                   stop: Callable[[], bool] | None = None) -> tuple[list[int] | None, dict]:
     """A Hamiltonian cycle of ``graph`` from its cheapest 2-matching (module docstring), and notes."""
     t0 = time.perf_counter()
-    cycles = two_matching(graph, deadline)
+    cycles = two_matching(graph, deadline, stop)
     notes: dict = {"matching_s": round(time.perf_counter() - t0, 3)}
     if cycles is None:
         return None, notes
