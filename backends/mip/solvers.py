@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 
@@ -18,6 +17,7 @@ from routec.compiler.errors import BackendUnavailable
 from routec.compiler.interrupt import stop_requested
 from routec.compiler.threads import solver_threads
 
+from ..highs import new_highs
 from .combs import blossom_cuts
 from .combs import serves as blossoms_serve
 from .cutpool import CutRows
@@ -40,34 +40,6 @@ class Outcome:
 
 
 # ------------------------------------------------------------------------------------- HiGHS
-_banner_shown = False
-
-
-def new_highs():
-    """A silent highspy.Highs. The first one per process prints a banner on C stdout: swallow it."""
-    global _banner_shown
-    import highspy
-
-    if _banner_shown:
-        h = highspy.Highs()
-    else:
-        sys.stdout.flush()
-        saved = os.dup(1)
-        try:
-            with open(os.devnull, "w") as null:
-                os.dup2(null.fileno(), 1)
-                h = highspy.Highs()
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-        _banner_shown = True
-    h.setOptionValue("output_flag", False)
-    threads = solver_threads()
-    if threads is not None:
-        h.setOptionValue("threads", threads)
-    return h
-
-
 def highs_model(f: Formulation):
     """A highspy.Highs holding ``f`` (rows, bounds, integrality, names), not yet solved."""
     import highspy

@@ -41,7 +41,7 @@ def two_matching(graph: CycleGraph, deadline: float, stop: Callable[[], bool] | 
     when ``stop()`` turns true first: HiGHS' interrupt callback asks it)."""
     import highspy
 
-    from ..mip.solvers import new_highs
+    from ..highs import new_highs
 
     n = graph.size
     us, vs, cs = [], [], []
