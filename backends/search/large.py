@@ -2,9 +2,10 @@
 
 One entry point, ``search_route``, for any instance with an undirected view (graph.py). The first
 Hamiltonian cycle of a sparse graph with varied costs is the cheapest 2-matching, patched
-(matching.py); Pósa rotation–extension (posa.py) builds it when that fails and on every other
-graph (a dense one, or unit costs: any cycle is optimal there, and a 2-matching's cycles do not
-join on 3-regular graphs). Then
+(matching.py; a quick Pósa cycle comes first, so that a Ctrl-C during its MILP has a route);
+Pósa rotation–extension (posa.py) builds it when that fails and on every other graph (a dense
+one, or unit costs: any cycle is optimal there, and a 2-matching's cycles do not join on
+3-regular graphs). Then
 
 - on a sparse graph (an inspection part's neighbour graph): 2-opt + Or-opt to a local optimum
   (local.py), then CP-SAT re-solves of small windows (windows.py) until the deadline — improving
