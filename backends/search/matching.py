@@ -167,18 +167,20 @@ class _Patch:
         if c not in self.cost[b]:
             self.missing += [b, c]
 
+    def next_join(self) -> tuple[int, tuple[int, int, int, int]] | None:
+        """The smallest cycle's cheapest join through existing edges; if no cycle has one, the
+        smallest cycle's through a missing edge; None when nothing joins."""
+        for loose in (False, True):
+            for k in sorted(self.members, key=lambda k: len(self.members[k])):
+                found = self.best_join(k, loose)
+                if found is not None:
+                    return k, found[1]
+        return None
+
     def run(self) -> list[int] | None:
         """One cycle through every node (maybe through missing edges), or None if none joins."""
         while len(self.members) > 1:
-            for loose in (False, True):
-                move = None
-                for k in sorted(self.members, key=lambda k: len(self.members[k])):
-                    found = self.best_join(k, loose)
-                    if found is not None:
-                        move = (k, found[1])
-                        break
-                if move is not None:
-                    break
+            move = self.next_join()
             if move is None:
                 return None
             self.join(*move)
@@ -232,10 +234,8 @@ def matching_cycle(graph: CycleGraph, deadline: float,
     notes["matching_cycles"] = len(cycles)
     patch = _Patch(graph, cycles)
     tour = patch.run()
-    if tour is not None and not graph.is_cycle(tour):
+    if tour is not None and not graph.is_cycle(tour):  # a join through a missing edge: LK or nothing
         notes["matching_missing_joins"] = len(patch.missing) // 2
         tour = repaired(graph, tour, patch.missing, max(deadline, time.perf_counter() + REPAIR_SECONDS))
-    if tour is not None and not graph.is_cycle(tour):
-        tour = None
     notes["matching_patch_s"] = round(time.perf_counter() - t0 - notes["matching_s"], 3)
     return tour, notes
