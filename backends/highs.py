@@ -1,14 +1,18 @@
-"""A silent HiGHS instance, for every part of routec that builds a highspy model.
+"""HiGHS helpers for every part of routec that builds a highspy model: a silent instance, and the
+interrupt that stops a running solve.
 
 The MIP backend (backends/mip/) and the large search's 2-matching start (search/matching.py) share
-it, so that neither prints HiGHS' banner into an answer on stdout (``routec solve --json``).
+them, so that neither prints HiGHS' banner into an answer on stdout (``routec solve --json``), and
+Ctrl-C or a deadline stops every one of their solves the same way.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable
 
+from routec.compiler.interrupt import stop_requested
 from routec.compiler.threads import solver_threads
 
 _banner_shown = False
@@ -46,3 +50,26 @@ def new_highs():
     if threads is not None and threads == _scheduler_threads:
         h.setOptionValue("threads", threads)
     return h
+
+
+def interrupt_when(h, condition: Callable[[], bool]) -> None:
+    """Make a running HiGHS solve (simplex, IPM or MIP) of ``h`` stop at its next interrupt check
+    once ``condition()`` is true.
+
+    The callbacks run in the solving thread, so a flag set elsewhere (the SIGINT handler's) is seen
+    within about a second (measured on kroA150: the longest gap between MIP checks was 1.3 s). A
+    deadline belongs here too: some phases check the callbacks but not HiGHS' own time limit.
+    """
+
+    def check(event) -> None:
+        if condition():
+            event.interrupt()
+
+    h.cbSimplexInterrupt += check
+    h.cbIpmInterrupt += check
+    h.cbMipInterrupt += check
+
+
+def stop_on_request(h) -> None:
+    """Ctrl-C (compiler/interrupt.py) stops a running solve of ``h``; its caller reports the best so far."""
+    interrupt_when(h, stop_requested)

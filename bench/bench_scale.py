@@ -240,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ortools-anchor", action="store_true",
                    help="--parts: also run ortools as before the 2-matching start (ROUTEC_MATCHING_START=0), in the same run")
     p.add_argument("--tsplib", action="store_true",
-                   help="instead: mip:highs on every ../shared/data/tsplib instance up to 200 nodes")
+                   help="instead: mip:highs on every ../shared/data/tsplib instance (TSP and ATSP) up to 200 nodes")
     args = p.parse_args(argv)
     if args.tsplib:
         return tsplib_table(args, argv)
@@ -341,31 +341,61 @@ def parts_table(args, argv) -> int:
     return 0
 
 
+def tsplib_instances() -> list[Path]:
+    """Every TSPLIB instance of ../shared/data/tsplib, symmetric (.tsp) and asymmetric (.atsp)."""
+    folder = SHARED / "tsplib"
+    return sorted([*folder.glob("*.tsp"), *folder.glob("*.atsp")], key=lambda p: p.stem.lower())
+
+
+def published_optima() -> dict[str, float]:
+    import csv
+
+    path = SHARED / "tsplib" / "optima.csv"
+    if not path.exists():
+        return {}
+    with open(path, newline="") as fh:
+        return {r["name"]: float(r["optimum"]) for r in csv.DictReader(fh) if r.get("optimum")}
+
+
 def tsplib_table(args, argv) -> int:
-    """mip:highs on every TSPLIB instance of up to 200 nodes: status, time, gap against the limit."""
+    """mip:highs on every TSPLIB instance (TSP and ATSP) of up to 200 nodes: status, time, gap, and
+    whether the evaluator's cost is TSPLIB's published optimum."""
     from routec.dsl import load
 
     started = machine()
-    lines = ["| instance | nodes | mip:highs status | cost | s wall (cpu) | gap |", "|---|---|---|---|---|---|"]
+    optima = published_optima()
+    lines = ["| instance | type | nodes | mip:highs status | cost | published | s wall (cpu) | gap |",
+             "|---|---|---|---|---|---|---|---|"]
     if args.mip_anchor:
         lines = [lines[0] + " rounds status | rounds s wall (cpu) | rounds / tree |", lines[1] + "---|---|---|"]
-    slow = []
-    for path in sorted((SHARED / "tsplib").glob("*.tsp")):
+    slow, wrong, over10 = [], [], []
+    for path in tsplib_instances():
         n = len(load(path).nodes)
-        if n > 200:
+        if n > 200 or (args.only and path.stem not in args.only):
             continue
         r = run_isolated(path, "mip:highs", args.mip_seconds)
+        optimum = optima.get(path.stem)
+        cost = r.get("cost")
         if r.get("status") != "optimal":
             slow.append(path.stem)
-        lines.append(f"| {path.stem} | {n} | {r.get('status')} | {fmt(r.get('cost'))} | {fmt(r.get('wall_s'), 1)} ({fmt(r.get('cpu_s'), 1)}) "
-                     f"| {fmt(r.get('gap'), 5)} |")
+        elif optimum is not None and (cost is None or abs(cost - optimum) > 1e-6 * max(1.0, optimum)):
+            wrong.append(path.stem)
+        if (r.get("wall_s") or 0) > 10:
+            over10.append(f"{path.stem} {r['wall_s']:.1f} s")
+        published = "–" if optimum is None else (f"{optimum:g} = opt" if path.stem not in wrong else f"{optimum:g} ≠")
+        kind = "ATSP" if path.suffix == ".atsp" else "TSP"
+        lines.append(f"| {path.stem} | {kind} | {n} | {r.get('status')} | {fmt(cost)} | {published} "
+                     f"| {fmt(r.get('wall_s'), 1)} ({fmt(r.get('cpu_s'), 1)}) | {fmt(r.get('gap'), 5)} |")
         if args.mip_anchor:
             a = run_isolated(path, "mip:highs", args.mip_seconds, ROUNDS_ENV)
             ratio = a["wall_s"] / r["wall_s"] if a.get("wall_s") and r.get("wall_s") else None
             lines[-1] += f" {a.get('status')} | {fmt(a.get('wall_s'), 1)} ({fmt(a.get('cpu_s'), 1)}) | {fmt(ratio, 2)} |"
         print(lines[-1], flush=True)
-    summary = f"{len(lines) - 2 - len(slow)} of {len(lines) - 2} proven within {args.mip_seconds:g} s" + (
-        f"; not proven: {', '.join(slow)}" if slow else "")
+    count = len(lines) - 2
+    summary = (f"{count - len(slow)} of {count} proven within {args.mip_seconds:g} s"
+               + (f"; not proven: {', '.join(slow)}" if slow else "")
+               + (f"; proven but not at the published optimum: {', '.join(wrong)}" if wrong else "")
+               + (f"; over 10 s: {', '.join(over10)}" if over10 else "; all within 10 s"))
     text = "\n".join(lines) + "\n\n" + summary
     print(text)
     if args.append:

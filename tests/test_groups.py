@@ -357,31 +357,6 @@ def test_groups_mip_cut_of_a_small_set_is_written_on_its_inner_edges():
     assert len(idx) < crossing / 10
 
 
-def test_groups_mip_deadline_interrupts_a_running_highs_solve():
-    """Tests that the deadline callback stops a HiGHS MIP whose own time limit is far away."""
-    highspy = pytest.importorskip("highspy")
-    import time
-
-    from routec.backends.mip.groups import _stop_at
-    from routec.backends.mip.solvers import new_highs
-
-    rng = np.random.default_rng(0)
-    n = 3000  # a random multi-knapsack HiGHS does not solve in a minute
-    h = new_highs()
-    h.addVars(n, np.zeros(n), np.ones(n))
-    h.changeColsCost(n, np.arange(n, dtype=np.int32), -rng.random(n))
-    for _ in range(300):
-        idx = rng.choice(n, 300, replace=False).astype(np.int32)
-        h.addRow(-np.inf, 50.0, len(idx), idx, rng.random(300))
-    h.changeColsIntegrality(n, np.arange(n, dtype=np.int32), np.full(n, highspy.HighsVarType.kInteger))
-    h.setOptionValue("time_limit", 600.0)
-    t0 = time.perf_counter()
-    _stop_at(h, t0 + 0.5)
-    h.run()
-    assert h.getModelStatus() == highspy.HighsModelStatus.kInterrupt
-    assert time.perf_counter() - t0 < 10
-
-
 def test_groups_mip_keeps_its_time_limit_on_200_nodes():
     """Tests that the groups MIP on 200 nodes in 40 groups returns within 1.1 × its limit plus start-up."""
     pytest.importorskip("highspy")

@@ -156,7 +156,7 @@ def test_each_stage_beats_the_one_before_on_300_cities():
     from routec.backends.search.local import improve_tour
 
     g = complete_graph(300, 1).candidates(8)
-    plain = improve_tour(g, list(range(300)), time.perf_counter() + 3, kicks=False).cost
+    plain = improve_tour(g, list(range(300)), time.perf_counter() + 3).cost
     lk = LinKernighan(g, list(range(300)))
     lk.optimise()
     result = chained_lk(g, list(range(300)), time.perf_counter() + 2, seed=0)

@@ -236,6 +236,20 @@ def test_incumbent_keeps_only_cheaper_verified_routes(inst, data):
     assert best.cost == min(costs, default=float("inf"))
 
 
+def test_chained_lk_improves_the_first_route_of_a_dense_instance():
+    """Tests that the incumbent's chained LK (dense graphs) turns the identity order of 120 random
+    points into a verified route well below it, and reports every better route it keeps."""
+    inst = dense(120, seed=3)
+    seen = []
+    best = Incumbent(mip_model.build(inst, "dfj"), on_better=seen.append)
+    assert best.offer(list(range(inst.n)))
+    start = best.cost
+    assert best.kicked(time.perf_counter() + 0.5)
+    assert inst.is_feasible(best.order) and same_cost(best.cost, inst.cost(best.order))
+    assert best.cost < 0.5 * start  # a random order of 120 points is about 5× the optimum
+    assert len(seen) >= 2 and seen[-1] == best.order
+
+
 def test_time_out_on_a_sparse_instance_still_reports_a_route():
     """Tests that door106, where the path search alone finds nothing, has a route at a 1.5 s limit."""
     import routec

@@ -136,11 +136,11 @@ def geometric_graph(n: int, k: int, seed: int) -> CycleGraph:
 
 @given(st.integers(0, 10_000))
 def test_local_search_keeps_a_cycle_and_never_worsens(seed):
-    """Tests that 2-opt + Or-opt (with kicks) returns a cycle no dearer than its start, costed right."""
+    """Tests that 2-opt + Or-opt returns a cycle no dearer than its start, costed right."""
     g = geometric_graph(60, 4, seed)
     start = hamiltonian_cycle(g, time.perf_counter() + 5, seed=seed)
     assert start is not None
-    result = improve_tour(g, start, time.perf_counter() + 0.2, seed=seed)
+    result = improve_tour(g, start, time.perf_counter() + 0.2)
     assert g.is_cycle(result.tour)
     assert result.cost <= g.tour_cost(start) + 1e-9
     assert same_cost(result.cost, g.tour_cost(result.tour))

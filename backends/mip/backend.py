@@ -287,7 +287,7 @@ class MipBackend(Backend):
         — MIP start and fallback — and gets n / 250 seconds (2–15), at most a quarter of the limit
         (on sparse graphs no reduced cost is near the gap, so a better start fixes nothing; the
         patched integer points of the MIP rounds soon beat it, and the rounds need the time);
-        below it, the local search is followed by ``kick_seconds(n, arcs)`` of iterated local search.
+        below it, the local search is followed by ``kick_seconds(n, arcs)`` of chained LK (incumbent.kicked).
         """
         improve = IMPROVE_SECONDS + kick_seconds(n, arcs) if n < LARGE_NODES else min(15.0, max(2.0, n / 250))
         if time_limit is None:

@@ -33,7 +33,7 @@ class CoreLP:
     # ------------------------------------------------------------------------------- building
     def build(self) -> None:
         """A fresh HiGHS LP over the columns not fixed at 0 (a cold start); the cut rows carry over."""
-        from .solvers import _stop_on_request
+        from ..highs import stop_on_request
 
         f = self.f
         active, pool = ([], {}) if self.rows is None else (self.rows.active, self.rows.pool)
@@ -42,7 +42,7 @@ class CoreLP:
         self.pos[self.cols] = np.arange(len(self.cols))
         h = self._new()
         h.setOptionValue("solve_relaxation", True)
-        _stop_on_request(h)
+        stop_on_request(h)
         h.addVars(len(self.cols), self.lower[self.cols], self.upper[self.cols])
         h.changeColsCost(len(self.cols), np.arange(len(self.cols), dtype=np.int32),
                          np.asarray(f.col_cost, float)[self.cols])
@@ -91,14 +91,14 @@ class CoreLP:
         gets each integer point it finds, in formulation columns. The LP itself is untouched."""
         import highspy
 
-        from .solvers import _stop_on_request
+        from ..highs import stop_on_request
 
         lp = self.h.getLp()
         lp.integrality_ = [highspy.HighsVarType.kInteger] * lp.num_col_
         m = self._new()
         m.passModel(lp)
         m.setOptionValue("time_limit", max(0.0, until - time.perf_counter()))
-        _stop_on_request(m)
+        stop_on_request(m)
 
         def seen(e) -> None:
             full = np.zeros(self.f.num_cols)

@@ -25,9 +25,10 @@ import numpy as np
 from routec.compiler.instance import Instance
 from routec.compiler.interrupt import stop_requested
 
+from ..highs import interrupt_when, new_highs, stop_on_request
 from .groups_cuts import GroupsSeparation
 from .model import fractional_cut_sets
-from .solvers import Outcome, _stop_on_request, new_highs
+from .solvers import Outcome
 
 
 class GroupsModel(GroupsSeparation):
@@ -228,9 +229,9 @@ def solve_groups_highs(inst: Instance, time_limit: float | None = None, max_root
         first = inst.start if inst.start is not None else (inst.groups[0][0] if inst.groups else 0)
         return Outcome("optimal", [int(first)], 0.0, {"solve_s": 0.0})
     h = new_highs()
-    _stop_on_request(h)
-    if deadline is not None:
-        _stop_at(h, deadline)
+    stop_on_request(h)
+    if deadline is not None:  # each solve also gets the time left as its time_limit
+        interrupt_when(h, lambda: time.perf_counter() >= deadline)
     nx, ny = len(m.tails), len(m.grouped)
     h.addVars(nx + ny, np.r_[m.col_lower, m.y_lower], np.r_[np.full(nx, m.x_upper), np.ones(ny)])
     h.changeColsCost(nx + ny, np.arange(nx + ny, dtype=np.int32), np.r_[m.costs, np.zeros(ny)])
@@ -335,22 +336,6 @@ def solve_groups_highs(inst: Instance, time_limit: float | None = None, max_root
         kind = "optimal" if proven(bound) else "feasible"
         return Outcome(kind, best[0], bound if np.isfinite(bound) else None, _info(t0, rounds, cuts, reason, root_bound))
     return Outcome("unknown", None, bound if np.isfinite(bound) else None, _info(t0, rounds, cuts, reason, root_bound))
-
-
-def _stop_at(h, deadline: float) -> None:
-    """Interrupt a running HiGHS solve at ``deadline`` (perf_counter) at its next interrupt check.
-
-    Each solve also gets the time left as its ``time_limit``; this catches the phases that check
-    the callbacks but not the limit, and Ctrl-C is _stop_on_request's.
-    """
-
-    def check(event) -> None:
-        if time.perf_counter() >= deadline:
-            event.interrupt()
-
-    h.cbSimplexInterrupt += check
-    h.cbIpmInterrupt += check
-    h.cbMipInterrupt += check
 
 
 #: A root cut whose activity exceeds its bound by more than this at the last LP point is dropped.

@@ -22,8 +22,8 @@ from .model import Formulation, cycles, route_values, tour_order
 IMPROVE_SECONDS = 0.5
 #: From this many nodes on, the first route comes from the large search (backends/search/large.py).
 LARGE_NODES = 400
-#: Seconds of iterated local search on the first route: this times (n / 100)², at most ``KICK_MAX``
-#: — negligible on the tiny instances of the tests, 2 s at 200 nodes.
+#: Seconds of chained LK on the first route: this times (n / 100)², at most ``KICK_MAX`` —
+#: negligible on the tiny instances of the tests, 2 s at 200 nodes (half of it measured no faster).
 KICK_SCALE = 0.5
 KICK_MAX = 3.0
 #: Only graphs with more arcs per node than this get those seconds.
@@ -31,7 +31,7 @@ KICK_MIN_ARCS_PER_NODE = 20
 
 
 def kick_seconds(n: int, arcs: int | None = None) -> float:
-    """The iterated-local-search budget of a first route on ``n`` nodes (below ``LARGE_NODES``).
+    """The chained-LK budget of a first route on ``n`` nodes (below ``LARGE_NODES``).
 
     Why only dense graphs: a near-optimal cutoff pays through reduced-cost fixing, which removes
     columns of complete TSPLIB graphs by the thousand; a sparse inspection graph (paper parts: 2–3
@@ -142,21 +142,23 @@ class Incumbent:
         return self._improve_with(run, deadline)
 
     def kicked(self, deadline: float) -> bool:
-        """Improve the incumbent by iterated local search (kicks, then 2-opt / Or-opt) to ``deadline``.
+        """Improve the incumbent by chained Lin–Kernighan (search/lk.py) on candidate lists to ``deadline``.
 
-        Why: 2-opt / Or-opt alone stop 1.5–7 % above the optimum on TSPLIB kroA150–d198, and the
-        incumbent's cost is the cutoff of reduced-cost fixing and it is every round's MIP start; with kicks
-        the same instances reach 0–0.5 % in 2 s. Undirected views only (search/graph.py).
+        Why: the incumbent's cost is the cutoff of reduced-cost fixing and every round's MIP start.
+        2-opt / Or-opt alone stop 1.5–7 % above the optimum on TSPLIB kroA150–d198; with kicks they
+        reached 0–0.5 % in 2 s, and chained LK reaches kroA200's optimum in 0.1–1.3 s and rat195 within
+        0.2 % (bench/RESULTS.md, "Chained LK for the MIP's first route"). Undirected views only.
         """
         from routec.compiler.interrupt import stop_requested
 
-        from ..search.local import improve_tour
+        from ..search.large import CANDIDATES
+        from ..search.lk import chained_lk
 
         def run(view) -> None:
             start = view.tour(self.order)
             if view.graph.is_cycle(start):
-                improve_tour(view.graph, start, deadline, stop=stop_requested,
-                             on_improve=lambda tour, _cost: self.offer(view.order(tour)))
+                chained_lk(view.graph.candidates(CANDIDATES), start, deadline, stop=stop_requested,
+                           on_improve=lambda tour, _cost: self.offer(view.order(tour)))
 
         return self._improve_with(run, deadline)
 

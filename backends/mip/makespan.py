@@ -184,7 +184,8 @@ def solve_makespan(inst: Instance, start: Plan | None, time_limit: float | None,
     """(kind, best plan, proven lower bound, info): kind is optimal | feasible | infeasible | unknown."""
     import highspy
 
-    from .solvers import _stop_on_request, highs_model
+    from ..highs import stop_on_request
+    from .solvers import highs_model
 
     t0 = time.perf_counter()
     upper = None if start is None else inst.cost(start)
@@ -194,7 +195,7 @@ def solve_makespan(inst: Instance, start: Plan | None, time_limit: float | None,
         h.setOptionValue("random_seed", int(seed))
     if time_limit is not None:
         h.setOptionValue("time_limit", max(0.01, float(time_limit)))
-    _stop_on_request(h)  # Ctrl-C stops the search; the best plan so far is reported
+    stop_on_request(h)  # Ctrl-C stops the search; the best plan so far is reported
     if start is not None:
         x0 = m.values_of(start)
         if x0 is not None:

@@ -17,7 +17,7 @@ from routec.compiler.errors import BackendUnavailable
 from routec.compiler.interrupt import stop_requested
 from routec.compiler.threads import solver_threads
 
-from ..highs import new_highs
+from ..highs import new_highs, stop_on_request
 from .combs import blossom_cuts
 from .combs import serves as blossoms_serve
 from .cutpool import CutRows
@@ -91,7 +91,7 @@ def solve_highs(
     h = highs_model(f)
     if seed is not None:
         h.setOptionValue("random_seed", int(seed))
-    _stop_on_request(h)
+    stop_on_request(h)
     seen_subtours: list[list[list[int]]] = []  # the subtours of every integer point met in a round
 
     def on_solution(e) -> None:
@@ -239,22 +239,6 @@ def _run_checked(h, f: Formulation, start: np.ndarray | None) -> None:
     h.setOptionValue("presolve", "off")
     h.clearSolver()
     h.run()
-
-
-def _stop_on_request(h) -> None:
-    """Make a running HiGHS solve (simplex, IPM or MIP) stop at its next check once Ctrl-C is pressed.
-
-    The interrupt callbacks run in the solving thread, so the SIGINT handler's flag is seen within
-    about a second (measured on kroA150: the longest gap between MIP interrupt checks was 1.3 s).
-    """
-
-    def check(event) -> None:
-        if stop_requested():
-            event.interrupt()
-
-    h.cbSimplexInterrupt += check
-    h.cbIpmInterrupt += check
-    h.cbMipInterrupt += check
 
 
 #: Share of the remaining time one cut loop may take: the MIP rounds that follow need the rest.

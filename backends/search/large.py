@@ -166,7 +166,7 @@ def search_route(
     elif not proven(best_cost):
         now = time.perf_counter()
         local_deadline = min(deadline, now + LOCAL_SHARE * (deadline - now))
-        result = improve_tour(graph, tour, local_deadline, seed=seed, stop=stop, on_improve=report, kicks=False)
+        result = improve_tour(graph, tour, local_deadline, stop=stop, on_improve=report)
         tour, best_cost = result.tour, result.cost
         notes.update(local_moves=result.moves, local_s=round(time.perf_counter() - now, 3))
     if not proven(best_cost) and time.perf_counter() < deadline and not stopped():

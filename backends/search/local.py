@@ -11,10 +11,8 @@ tour improvement a TSP code runs first, restricted to the graph:
 - **don't-look bits**: a queue of nodes worth looking at; a node whose moves all fail leaves it and
   comes back only when an edge at it changes. A sweep therefore costs O(changed nodes × degree).
 
-Then **perturbation** (iterated local search): a random feasible worsening 2-opt or Or-opt move
-near a random node, local search from the touched nodes only, and the result kept when it is no
-worse (else undone). On sparse graphs, where the double bridge is almost never feasible, this is
-what escapes 2-opt's local optima.
+Escaping its local optima is chained LK's business (lk.py, kicks on candidate lists) on dense
+graphs, and the CP-SAT windows' (windows.py) on sparse ones.
 
 The tour is a numpy array with the position of every node: a 2-opt move is one slice reversal,
 an Or-opt move one rebuild of the array (C speed, O(n)); move evaluation is Python dict look-ups.
@@ -22,7 +20,6 @@ an Or-opt move one rebuild of the array (C speed, O(n)); move evaluation is Pyth
 
 from __future__ import annotations
 
-import random
 import time
 from collections import deque
 from collections.abc import Callable
@@ -43,7 +40,6 @@ class LocalResult:
     tour: list[int]
     cost: float
     moves: int
-    kicks: int
 
 
 class TourSearch:
@@ -202,56 +198,18 @@ class TourSearch:
     def tour_cost(self) -> float:
         return self.g.tour_cost(self.t)
 
-    def kick(self, rng: random.Random) -> list[int] | None:
-        """A random feasible (usually worsening) 2-opt move near a random node; the nodes touched."""
-        cost = self.cost
-        for _ in range(20):
-            a = int(self.t[rng.randrange(self.n)])
-            a2 = self.succ(a)
-            options = [b for b in cost[a] if b != a2 and self.succ(b) != a and self.succ(b) in cost[a2]]
-            if options:
-                b = rng.choice(options)
-                b2 = self.succ(b)
-                self._reverse(int(self.pos[a2]), int(self.pos[b]))
-                return [a, a2, b, b2]
-        return None
-
 
 def improve_tour(
     graph: CycleGraph,
     tour: list[int],
     deadline: float,
-    seed: int = 0,
     stop: Callable[[], bool] | None = None,
     on_improve: Callable[[list[int], float], None] | None = None,
-    kicks: bool = True,
 ) -> LocalResult:
-    """2-opt + Or-opt to a local optimum, then (``kicks``) perturbation until ``deadline``; the best cycle."""
+    """2-opt + Or-opt from ``tour`` to a local optimum (or ``deadline``); the cycle reached."""
     search = TourSearch(graph, tour)
     search.local_optimum(deadline=deadline, stop=stop)
-    best_t, best_cost = search.t.copy(), search.tour_cost()
+    best_t, best_cost = search.t.tolist(), search.tour_cost()
     if on_improve is not None:
-        on_improve(best_t.tolist(), best_cost)
-    rng = random.Random(seed)
-    done = 0
-    current = best_cost
-    while kicks and time.perf_counter() < deadline and not (stop is not None and stop()):
-        saved_t, saved_pos, saved_cost = search.t.copy(), search.pos.copy(), current
-        touched = []
-        for _ in range(rng.randint(1, 3)):
-            got = search.kick(rng)
-            if got:
-                touched += got
-        if not touched:
-            continue
-        done += 1
-        search.local_optimum(touched, deadline, stop)
-        current = search.tour_cost()
-        if current <= saved_cost + search.eps:
-            if current < best_cost - search.eps:
-                best_t, best_cost = search.t.copy(), current
-                if on_improve is not None:
-                    on_improve(best_t.tolist(), best_cost)
-        else:
-            search.t, search.pos, current = saved_t, saved_pos, saved_cost
-    return LocalResult(best_t.tolist(), best_cost, search.moves, done)
+        on_improve(best_t, best_cost)
+    return LocalResult(best_t, best_cost, search.moves)

@@ -41,7 +41,7 @@ def two_matching(graph: CycleGraph, deadline: float, stop: Callable[[], bool] | 
     when ``stop()`` turns true first: HiGHS' interrupt callback asks it)."""
     import highspy
 
-    from ..highs import new_highs
+    from ..highs import interrupt_when, new_highs
 
     n = graph.size
     us, vs, cs = [], [], []
@@ -70,12 +70,7 @@ def two_matching(graph: CycleGraph, deadline: float, stop: Callable[[], bool] | 
     h.passModel(lp)
     h.setOptionValue("time_limit", seconds)
 
-    def check(event) -> None:
-        if time.perf_counter() >= deadline or (stop is not None and stop()):
-            event.interrupt()
-
-    h.cbSimplexInterrupt += check
-    h.cbMipInterrupt += check
+    interrupt_when(h, lambda: time.perf_counter() >= deadline or (stop is not None and stop()))
     h.run()
     if h.getInfo().primal_solution_status != 2 or (stop is not None and stop()):
         return None
