@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from routec.backends.search.graph import CycleGraph
 from routec.backends.search.large import first_cycle, lower_bound, search_route
 from routec.backends.search.matching import _Patch, matching_cycle, repaired, two_matching
+from routec.backends.search.posa import close_path, hamiltonian_cycle
 from routec.compiler.instance import same_cost
 from test_search_scale import cubic_graph, geometric_graph
 
@@ -92,6 +93,39 @@ def test_a_join_through_a_missing_edge_is_repaired_by_lk():
     assert tour is not None and g.is_cycle(tour)
     found, notes = matching_cycle(g, time.perf_counter() + 5)
     assert found is not None and g.is_cycle(found) and notes["matching_missing_joins"] >= 1
+
+
+@given(st.integers(0, 10_000), st.sampled_from([3, 4, 6]))
+def test_close_path_turns_a_hamiltonian_path_into_a_cycle_or_none(seed, k):
+    """Tests that Pósa's closing rotations turn a Hamiltonian path whose ends are not neighbours
+    into a Hamiltonian cycle of the graph, or give None — never a broken tour: the path is a
+    Hamiltonian cycle of a kNN graph with one of its edges taken out of the graph."""
+    g = geometric_graph(60, k, seed)
+    cycle = hamiltonian_cycle(g, time.perf_counter() + 5, seed=seed)
+    assert cycle is not None
+    a, b = cycle[-1], cycle[0]
+    cost = [dict(nbrs) for nbrs in g.cost]
+    del cost[a][b], cost[b][a]
+    h = CycleGraph(g.size, cost)
+    closed = close_path(h, cycle, time.perf_counter() + 2, seed=seed)
+    if closed is not None:
+        assert h.is_cycle(closed)
+
+
+def test_a_generated_panel_keeps_its_patched_matching():
+    """Tests that the generated 1,000-node panel, whose 2-matching needs one join through a missing
+    edge that LK cannot remove, still starts from the patched matching (the join closed by
+    rotations) — within 1 % of the 2-matching, where the Pósa fallback is 9 % above LKH-3."""
+    from routec.backends.search.graph import cycle_view
+    from routec.compiler.lower import lower
+
+    from routec.generate import generate
+
+    g = cycle_view(lower(generate("panel", 1000, 2500, seed=0))).graph
+    tour, notes = matching_cycle(g, time.perf_counter() + 10)
+    assert notes["matching_missing_joins"] >= 1
+    assert tour is not None and g.is_cycle(tour)
+    assert g.tour_cost(tour) <= 1.01 * cycles_cost(g, two_matching(g, time.perf_counter() + 10))
 
 
 def test_no_cycle_when_the_graph_has_none():

@@ -31,6 +31,7 @@ import numpy as np
 
 from .graph import CycleGraph
 from .lk import LinKernighan
+from .posa import close_path
 
 #: Seconds the repair of missing-edge joins may take at least (past the matching's deadline).
 REPAIR_SECONDS = 0.5
@@ -202,9 +203,12 @@ class _PricedMissing(dict):
 
 
 def repaired(graph: CycleGraph, tour: list[int], ends: list[int], deadline: float | None = None) -> list[int] | None:
-    """``tour`` with its missing edges removed by LK under big-M costs, or None if some remain.
+    """``tour`` with its missing edges removed, or None if that fails by ``deadline``.
 
-    LK starts from the missing edges' ends; if one is left, from every node (until ``deadline``)."""
+    LK under big-M costs first, from the missing edges' ends, then (one left) from every node. If
+    exactly one is left, the tour cut there is a Hamiltonian path, and Pósa's rotations close it
+    (posa.close_path): on the generated panels LK leaves one, and without the rotations the start
+    fell back to a Pósa cycle 8–9 % above LKH-3 instead of the patched matching's 0.6–1.4 %."""
     big = 2.0 * sum(max(nbrs.values(), default=0.0) for nbrs in graph.cost) + 1.0
     priced = []
     for nbrs in graph.cost:
@@ -215,7 +219,14 @@ def repaired(graph: CycleGraph, tour: list[int], ends: list[int], deadline: floa
     lk.optimise(active=ends)
     if not graph.is_cycle(lk.t):
         lk.optimise(deadline=deadline)
-    return lk.t if graph.is_cycle(lk.t) else None
+    t = lk.t
+    gaps = [i for i in range(len(t)) if t[(i + 1) % len(t)] not in graph.cost[t[i]]]
+    if not gaps:
+        return t
+    if len(gaps) > 1:
+        return None
+    i = gaps[0]
+    return close_path(graph, t[i + 1:] + t[:i + 1], time.perf_counter() + REPAIR_SECONDS if deadline is None else deadline)
 
 
 def matching_cycle(graph: CycleGraph, deadline: float,

@@ -101,8 +101,47 @@ def _one_run(graph, adj, rng: random.Random, max_rotations: int, deadline, stop)
 
 #: How deep the rotation tree is searched for an end that extends (or closes) the path.
 SEARCH_DEPTH = 0
+#: The same depth when closing a given full path (close_path): few rotations keep most of its edges.
+CLOSE_DEPTH = 3
 #: Chance per stuck step that the path is reversed (its start becomes the end that rotates).
 REVERSE_RATE = 0.05
+
+
+def close_path(
+    graph: CycleGraph,
+    path: list[int],
+    deadline: float,
+    seed: int = 0,
+    stop: Callable[[], bool] | None = None,
+) -> list[int] | None:
+    """A Hamiltonian cycle from a Hamiltonian path of ``graph`` (every node once, consecutive nodes
+    joined by edges) whose ends are not neighbours: Pósa's closing phase alone — rotate an end
+    until the two ends are neighbours — else None after 20 n rotations or at ``deadline``.
+
+    Why: a patched 2-matching that needed one missing edge is such a path once that edge is cut
+    (matching.py); each rotation trades one edge for another, so the cycle keeps nearly all of it.
+    The rotation tree is searched ``CLOSE_DEPTH`` deep for a closing sequence before any random
+    rotation (or, now and then, a reversal so that the other end moves).
+    """
+    n = graph.size
+    adj = graph.neighbours
+    p = np.asarray(path, dtype=np.int64).copy()
+    pos = np.empty(n, dtype=np.int64)
+    pos[p] = np.arange(n)
+    rng = random.Random(seed)
+    start_nbrs = set(adj[int(p[0])])
+    steps = 0
+    while not _rotation_search(p, pos, n, adj, start_nbrs, CLOSE_DEPTH):
+        steps += 1
+        if steps > 20 * n or (steps % 16 == 0 and (time.perf_counter() > deadline or (stop is not None and stop()))):
+            return None
+        pivots = [int(pos[w]) for w in adj[int(p[-1])] if 0 <= pos[w] < n - 2]
+        if not pivots or rng.random() < REVERSE_RATE:
+            _reverse(p, pos, 0, n)
+            start_nbrs = set(adj[int(p[0])])
+        else:
+            _reverse(p, pos, rng.choice(pivots) + 1, n)
+    return p.tolist()
 
 
 def _reverse(path: np.ndarray, pos: np.ndarray, i: int, k: int) -> None:
