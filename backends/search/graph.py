@@ -18,7 +18,7 @@ Memory is linear in the edges: per node a dict neighbour → cost. Nothing here 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from routec.compiler.instance import Instance
@@ -32,6 +32,8 @@ class CycleGraph:
     cost: list[dict[int, float]]
     #: The neighbours a move tries from each node (``candidates``); None: every edge.
     lists: list[list[int]] | None = None
+    #: ``candidates(k)`` once built, per k: the first cycle and the search both ask for them.
+    _picked: dict[int, CycleGraph] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def neighbours(self) -> list[list[int]]:
@@ -51,12 +53,14 @@ class CycleGraph:
         every other node; good tours use short edges, and every edge stays available to close a move.
         A hub joined to many nodes at cost 0 keeps them all in its list: each of them picks it first.
         """
-        chosen: list[set[int]] = [set() for _ in range(self.size)]
-        for u, nbrs in enumerate(self.cost):
-            for v in sorted(nbrs, key=nbrs.__getitem__)[:k]:
-                chosen[u].add(v)
-                chosen[v].add(u)
-        return CycleGraph(self.size, self.cost, [sorted(c) for c in chosen])
+        if k not in self._picked:
+            chosen: list[set[int]] = [set() for _ in range(self.size)]
+            for u, nbrs in enumerate(self.cost):
+                for v in sorted(nbrs, key=nbrs.__getitem__)[:k]:
+                    chosen[u].add(v)
+                    chosen[v].add(u)
+            self._picked[k] = CycleGraph(self.size, self.cost, [sorted(c) for c in chosen])
+        return self._picked[k]
 
     def is_cycle(self, tour: list[int] | np.ndarray) -> bool:
         t = [int(v) for v in tour]

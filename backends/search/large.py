@@ -3,9 +3,9 @@
 One entry point, ``search_route``, for any instance with an undirected view (graph.py). The first
 Hamiltonian cycle of a sparse graph with varied costs is the cheapest 2-matching, patched
 (matching.py; a quick Pósa cycle comes first, so that a Ctrl-C during its MILP has a route);
-Pósa rotation–extension (posa.py) builds it when that fails and on every other graph (a dense
-one, or unit costs: any cycle is optimal there, and a 2-matching's cycles do not join on
-3-regular graphs). Then
+the first cycle of a dense graph is the greedy-edge tour on candidate lists (greedy.py); Pósa
+rotation–extension (posa.py) builds it when those fail and on every other graph (unit costs: any
+cycle is optimal there, and a 2-matching's cycles do not join on 3-regular graphs). Then
 
 - on a sparse graph (an inspection part's neighbour graph): 2-opt + Or-opt to a local optimum
   (local.py), then CP-SAT re-solves of small windows (windows.py) until the deadline — improving
@@ -29,6 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .graph import CycleGraph, CycleView, cycle_view
+from .greedy import greedy_cycle
 from .lk import chained_lk
 from .local import improve_tour
 from .matching import matching_cycle
@@ -43,6 +44,7 @@ MATCHING_SECONDS = 15.0
 #: Share of that budget Pósa may take first, for a route while the MILP runs.
 QUICK_SHARE = 0.2
 POSA = "Pósa rotation-extension"
+GREEDY = "greedy edges"
 #: ``ROUTEC_MATCHING_START=0`` starts every graph from Pósa's cycle, as before the 2-matching start
 #: (the benchmarks' same-run anchor).
 MATCHING_ENV = "ROUTEC_MATCHING_START"
@@ -96,12 +98,16 @@ def _matching_pays(graph: CycleGraph) -> bool:
 def first_cycle(graph: CycleGraph, deadline: float, posa_deadline: float, seed: int = 0,
                 stop: Callable[[], bool] | None = None) -> tuple[list[int] | None, dict]:
     """A first Hamiltonian cycle of ``graph``, and notes on how it was built (module docstring):
-    the patched 2-matching (``MATCHING_SHARE`` of the time) where it pays, else or failing that
-    Pósa rotation–extension until ``posa_deadline``.
+    greedy edges on a dense graph, the patched 2-matching (``MATCHING_SHARE`` of the time) where it
+    pays, else or failing either Pósa rotation–extension until ``posa_deadline``.
 
     Pósa also runs briefly before the 2-matching (``QUICK_SHARE`` of its budget; a few hundredths
     of a second on a meshed part), so that a Ctrl-C during the MILP still has a route to report.
     """
+    if graph.mean_degree() > DENSE_DEGREE and chained_on():  # chained LK's start (greedy.py); its anchor keeps Pósa's
+        tour = greedy_cycle(graph, CANDIDATES)
+        if tour is not None:
+            return tour, {"first_cycle": GREEDY}
     if not _matching_pays(graph):
         return hamiltonian_cycle(graph, posa_deadline, seed=seed, stop=stop), {"first_cycle": POSA}
     now = time.perf_counter()

@@ -181,12 +181,18 @@ class LinKernighan:
         options.sort(reverse=True)
         width = BREADTH[level] if level < len(BREADTH) else 1
         for _, c, d in options[:width]:
-            mark = len(self.journal)
-            self.move2(t1, e, d, c)  # remove (t1, e), (d, c); add (t1, d), (e, c)
             after = gain - ce[c] + cost[c][d]
             close = cost[d].get(t1)
+            closes = close is not None and after - close > self._best[0]
+            cd = self.cand[d]
+            # A flip costs O(n); skip the ones that would only be undone: the prefix does not close
+            # better, and the next level has no candidate (sorted by cost) that keeps a gain.
+            if not closes and not (level + 1 < MAX_DEPTH and cd and after - cost[d][cd[0]] > eps):
+                continue
+            mark = len(self.journal)
+            self.move2(t1, e, d, c)  # remove (t1, e), (d, c); add (t1, d), (e, c)
             self._touched += (c, d)
-            if close is not None and after - close > self._best[0]:
+            if closes:
                 self._best = (after - close, len(self.journal), len(self._touched))
             added, removed = _edge(e, c), _edge(c, d)
             self._added.add(added)
