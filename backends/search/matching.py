@@ -208,7 +208,7 @@ def repaired(graph: CycleGraph, tour: list[int], ends: list[int], deadline: floa
     LK under big-M costs first, from the missing edges' ends, then (one left) from every node. If
     exactly one is left, the tour cut there is a Hamiltonian path, and Pósa's rotations close it
     (posa.close_path): on the generated panels LK leaves one, and without the rotations the start
-    fell back to a Pósa cycle 8–9 % above LKH-3 instead of the patched matching's 0.6–1.4 %."""
+    fell back to a Pósa cycle 8–9 % above LKH-3 instead of the patched matching's 0.3 %."""
     big = 2.0 * sum(max(nbrs.values(), default=0.0) for nbrs in graph.cost) + 1.0
     priced = []
     for nbrs in graph.cost:
