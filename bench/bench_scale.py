@@ -24,6 +24,7 @@ resident memory is that process's own (``os.wait4``). The costs are the evaluato
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import platform
@@ -348,8 +349,6 @@ def tsplib_instances() -> list[Path]:
 
 
 def published_optima() -> dict[str, float]:
-    import csv
-
     path = SHARED / "tsplib" / "optima.csv"
     if not path.exists():
         return {}

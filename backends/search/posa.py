@@ -86,17 +86,7 @@ def _one_run(graph, adj, rng: random.Random, max_rotations: int, deadline, stop)
         else:
             targets = {int(w) for w in np.flatnonzero(pos < 0)[:64] for w in adj[w]}
         if not _rotation_search(path, pos, k, adj, targets, SEARCH_DEPTH):
-            # No end within SEARCH_DEPTH rotations helps: one random rotation, and now and then a
-            # reversal, so that the other end moves too (the set of ends reachable with one end
-            # fixed can miss every useful node).
-            pivots = [int(pos[w]) for w in adj[end] if 0 <= pos[w] < k - 2]
-            if not pivots or rng.random() < REVERSE_RATE:
-                _reverse(path, pos, 0, k)
-                start_nbrs = set(adj[int(path[0])])
-                continue
-            good = [i for i in pivots if _useful(int(path[i + 1]), adj, pos, k == n, start_nbrs)]
-            i = rng.choice(good) if good and rng.random() < 0.9 else rng.choice(pivots)
-            _reverse(path, pos, i + 1, k)
+            start_nbrs = _random_rotation(path, pos, k, adj, rng, k == n, start_nbrs)
 
 
 #: How deep the rotation tree is searched for an end that extends (or closes) the path.
@@ -120,8 +110,8 @@ def close_path(
 
     Why: a patched 2-matching that needed one missing edge is such a path once that edge is cut
     (matching.py); each rotation trades one edge for another, so the cycle keeps nearly all of it.
-    The rotation tree is searched ``CLOSE_DEPTH`` deep for a closing sequence before any random
-    rotation (or, now and then, a reversal so that the other end moves).
+    The rotation tree is searched ``CLOSE_DEPTH`` deep for a closing sequence before each random
+    rotation (the one ``_one_run`` makes when stuck).
     """
     n = graph.size
     adj = graph.neighbours
@@ -135,13 +125,23 @@ def close_path(
         steps += 1
         if steps > 20 * n or (steps % 16 == 0 and (time.perf_counter() > deadline or (stop is not None and stop()))):
             return None
-        pivots = [int(pos[w]) for w in adj[int(p[-1])] if 0 <= pos[w] < n - 2]
-        if not pivots or rng.random() < REVERSE_RATE:
-            _reverse(p, pos, 0, n)
-            start_nbrs = set(adj[int(p[0])])
-        else:
-            _reverse(p, pos, rng.choice(pivots) + 1, n)
+        start_nbrs = _random_rotation(p, pos, n, adj, rng, True, start_nbrs)
     return p.tolist()
+
+
+def _random_rotation(path, pos, k: int, adj, rng: random.Random, full: bool, start_nbrs: set[int]) -> set[int]:
+    """When no end within the searched rotations helps: one random rotation of the end, preferring
+    one whose new end can extend (or close) the path, and now and then a reversal, so that the other
+    end moves too (the ends reachable with one end fixed can miss every useful node). Returns the
+    neighbours of the path's start after it."""
+    pivots = [int(pos[w]) for w in adj[int(path[k - 1])] if 0 <= pos[w] < k - 2]
+    if not pivots or rng.random() < REVERSE_RATE:
+        _reverse(path, pos, 0, k)
+        return set(adj[int(path[0])])
+    good = [i for i in pivots if _useful(int(path[i + 1]), adj, pos, full, start_nbrs)]
+    i = rng.choice(good) if good and rng.random() < 0.9 else rng.choice(pivots)
+    _reverse(path, pos, i + 1, k)
+    return start_nbrs
 
 
 def _reverse(path: np.ndarray, pos: np.ndarray, i: int, k: int) -> None:
