@@ -19,7 +19,7 @@ from typing import Any
 
 from .errors import BackendUnavailable, VerificationError
 from .instance import COST_ATOL, Instance
-from .interrupt import interruptible, stop_requested
+from .interrupt import interruptible
 from .options import SolveOptions
 from .plan import Plan
 from .registry import get_backend
@@ -130,12 +130,12 @@ def solve(
         return verify(instance, verdict, be.name, solver, time.perf_counter() - t0)
     limit = be.time_limit_for(solver, time_limit)
     start = _reduced_warm_start(instance, prep, warm_start)
-    with interruptible():
+    with interruptible() as stop:
         try:
             raw = be.solve(prep.reduced, solver, time_limit=limit, warm_start=start, options=options)
         except KeyboardInterrupt:  # a second Ctrl-C: the backend did not get to answer
             raw = _incumbent_result(prep.reduced, be)
-        interrupted = stop_requested()
+    interrupted = stop.stopped
     elapsed = time.perf_counter() - t0
     raw = _inverted(raw, prep)
     info = {**raw.info}

@@ -81,22 +81,30 @@ def _deliver(outcome: Outcome, progress: NullProgress, task: Task, result: TaskR
 
 
 def _run_here(tasks: list[Task], instances: dict, on_result, progress: NullProgress) -> Outcome:
+    from routec.compiler.interrupt import interruptible
+
     outcome = Outcome()
     progress.start(len(tasks))
     try:
-        for task in tasks:
-            progress.running(task.describe())
-            try:
-                result = execute(task, instances[task.file])
-            except KeyboardInterrupt:
-                raise
-            except Exception as e:  # a bug in a backend or in routec: count it, keep going
-                outcome.failures.append(Failure(task.key, task.describe(), f"{type(e).__name__}: {e}"))
-                progress.finished(task.describe(), failed=True)
-                continue
-            if result.interrupted:  # Ctrl-C during the solve: that run did not run to its limit
+        # One scope for the whole loop: a Ctrl-C between two solves is recorded, not raised mid-row.
+        with interruptible() as ctrl_c:
+            for task in tasks:
+                if ctrl_c.signalled:
+                    raise KeyboardInterrupt
+                progress.running(task.describe())
+                try:
+                    result = execute(task, instances[task.file])
+                except KeyboardInterrupt:
+                    raise
+                except Exception as e:  # a bug in a backend or in routec: count it, keep going
+                    outcome.failures.append(Failure(task.key, task.describe(), f"{type(e).__name__}: {e}"))
+                    progress.finished(task.describe(), failed=True)
+                    continue
+                if result.interrupted or ctrl_c.signalled:  # that run did not run to its limit
+                    raise KeyboardInterrupt
+                _deliver(outcome, progress, task, result, on_result)
+            if ctrl_c.signalled:
                 raise KeyboardInterrupt
-            _deliver(outcome, progress, task, result, on_result)
     except KeyboardInterrupt:
         raise BatchInterrupted(outcome) from None
     finally:

@@ -1,0 +1,79 @@
+"""The cooperative Ctrl-C scopes (compiler/interrupt.py), with real SIGINTs sent to this process."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import time
+
+import pytest
+from routec.compiler.interrupt import interruptible, request_stop, stop_requested
+
+pytestmark = pytest.mark.skipif(os.name != "posix", reason="sends SIGINT to itself")
+
+
+def _ctrl_c() -> None:
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(0.05)  # the Python-level handler runs at the next bytecode boundary
+
+
+def test_the_first_ctrl_c_requests_a_stop_and_the_second_raises():
+    """Tests that a scope turns the first SIGINT into a stop request and lets the second one raise."""
+    with pytest.raises(KeyboardInterrupt), interruptible() as scope:
+        _ctrl_c()
+        assert stop_requested() and scope.signalled
+        _ctrl_c()
+    assert not stop_requested() and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_ctrl_c_after_the_work_is_still_reported_by_the_scope():
+    """Tests that a SIGINT after the scope's last stop_requested() poll is in what the scope yields."""
+    with interruptible() as scope:
+        assert not stop_requested()
+        _ctrl_c()
+    assert scope.stopped and scope.signalled and not stop_requested()
+
+
+def test_a_watchdogs_stop_ends_only_its_own_scope():
+    """Tests that request_stop inside a nested scope stops that scope only; the next starts clear."""
+    with interruptible() as batch:
+        with interruptible() as first:
+            request_stop()
+        with interruptible() as second:
+            pass
+    assert first.stopped and not second.stopped and not batch.signalled and not batch.stopped
+
+
+def test_a_ctrl_c_in_a_nested_scope_stops_the_scopes_around_it():
+    """Tests that a SIGINT during one solve of a batch keeps the stop set for the batch and the solves after it."""
+    with interruptible() as batch:
+        with interruptible() as first:
+            _ctrl_c()
+        with interruptible() as second:
+            assert stop_requested()  # the next solve stops at once
+    assert first.signalled and second.stopped and batch.signalled
+
+
+def test_a_ctrl_c_between_batch_solves_is_not_lost_to_code_that_swallows_it():
+    """Tests that a SIGINT landing in code that swallows KeyboardInterrupt (as a finalizer does) still stops a batch."""
+    import numpy as np
+    from routec.compiler.instance import Instance
+
+    from routec.batch.runner import BatchInterrupted, run_tasks
+    from routec.benchtable import plan_bench
+
+    ii, jj = np.nonzero(~np.eye(6, dtype=bool))
+    inst = Instance("tiny", tuple(f"v{k}" for k in range(6)), False, ii, jj, 1.0 + (ii * jj % 5))
+    plan = plan_bench([("tiny", inst)], ["exact"], runs=6, time_limit=5.0)
+    rows = []
+
+    def swallowing(result):
+        rows.append(result.row)
+        if len(rows) == 2:
+            with contextlib.suppress(KeyboardInterrupt):  # what a finalizer does with an exception it raises
+                _ctrl_c()
+
+    with pytest.raises(BatchInterrupted) as stopped:
+        run_tasks(plan.tasks, plan.instances, swallowing)
+    assert len(rows) == 2 and stopped.value.outcome.completed == 2
