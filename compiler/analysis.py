@@ -88,6 +88,33 @@ def _names(inst: Instance, ks) -> str:
     return s + (f" and {len(ks) - 5} more" if len(ks) > 5 else "")
 
 
+def _reached(n: int, tails: np.ndarray, heads: np.ndarray, root: int) -> np.ndarray:
+    """Which nodes the arcs ``tails -> heads`` reach from ``root``: a breadth-first search, one numpy step a level."""
+    order = np.argsort(tails, kind="stable")
+    adj = heads[order]
+    ptr = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(tails, minlength=n), out=ptr[1:])
+    seen = np.zeros(n, bool)
+    seen[root] = True
+    frontier = np.array([root], np.int64)
+    while len(frontier):
+        starts, lens = ptr[frontier], ptr[frontier + 1] - ptr[frontier]
+        first = np.cumsum(lens) - lens  # where each frontier node's arcs start in the gathered array
+        nxt = adj[np.repeat(starts - first, lens) + np.arange(lens.sum())]
+        fresh = np.zeros(n, bool)
+        fresh[nxt[~seen[nxt]]] = True
+        frontier = np.flatnonzero(fresh)
+        seen[frontier] = True
+    return seen
+
+
+def _lists(n: int, tails: np.ndarray, heads: np.ndarray) -> list[list[int]]:
+    out: list[list[int]] = [[] for _ in range(n)]
+    for a, b in zip(tails.tolist(), heads.tolist()):
+        out[a].append(b)
+    return out
+
+
 def analyze(inst: Instance) -> Analysis:
     n = inst.n
     t, h = inst.tails, inst.heads
@@ -95,16 +122,22 @@ def analyze(inst: Instance) -> Analysis:
     indeg = np.bincount(h, minlength=n)
     # distinct neighbours regardless of direction
     lo, hi = np.minimum(t, h), np.maximum(t, h)
-    pairs = np.unique(lo * max(n, 1) + hi)
+    pairs = np.sort(lo * max(n, 1) + hi)  # sorted and deduplicated by hand: np.unique hashes, 5x slower here
+    pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]] if len(pairs) else pairs
     nb = np.bincount(np.concatenate([pairs // max(n, 1), pairs % max(n, 1)]), minlength=n) if n else np.zeros(0, int)
-    succ: list[list[int]] = [[] for _ in range(n)]
-    und: list[list[int]] = [[] for _ in range(n)]
-    for a, b in zip(t.tolist(), h.tolist()):
-        succ[a].append(b)
-        und[a].append(b)
-        und[b].append(a)
-    comp = strongly_connected_components(n, succ)
-    weak = strongly_connected_components(n, und)  # on the symmetric closure SCC = weak component
+    # The usual case, one strongly connected piece, is settled by two vectorized searches; Tarjan's
+    # Python loop (2 s on a complete 1,000-node instance) runs only when it is not.
+    succ: list[list[int]] | None = None
+    if n and _reached(n, t, h, 0).all() and _reached(n, h, t, 0).all():
+        comp = weak = [0] * n
+    else:
+        succ = _lists(n, t, h)
+        comp = strongly_connected_components(n, succ)
+        both_t, both_h = np.concatenate([t, h]), np.concatenate([h, t])
+        if n and _reached(n, both_t, both_h, 0).all():
+            weak = [0] * n
+        else:  # on the symmetric closure an SCC is a weak component
+            weak = strongly_connected_components(n, _lists(n, both_t, both_h))
     reasons = _reasons(inst, outdeg, indeg, nb, comp, weak, succ)
     return Analysis(
         nodes=n,
@@ -185,6 +218,8 @@ def _chain_reasons(inst, comp, succ) -> list[str]:
     what = "walk" if inst.revisit else "route"
     ncomp = len(set(comp))
     order = list(range(ncomp - 1, -1, -1))  # Tarjan ids are reverse topological
+    if ncomp == 1:
+        return out
     links = {(comp[a], comp[b]) for a in range(inst.n) for b in succ[a] if comp[a] != comp[b]}
     rep = {}
     for v, c in enumerate(comp):

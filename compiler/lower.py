@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .edge_table import EdgeTable
 from .errors import Diagnostic, InputError
 from .instance import Instance
 from .ir import Problem
@@ -36,11 +37,7 @@ def lower(problem: Problem) -> Instance:
                 f"the {problem.metric} distance from {a} to {b} is too large to represent "
                 f"({len(bad)} pairs overflow); scale the coordinates down", problem.span_of("edges"))])
     else:
-        m = len(problem.edges)
-        src = np.fromiter((index[e.source] for e in problem.edges), np.int64, m)
-        dst = np.fromiter((index[e.target] for e in problem.edges), np.int64, m)
-        given = np.fromiter((np.nan if e.cost is None else e.cost for e in problem.edges), np.float64, m)
-        directed = np.fromiter((e.directed for e in problem.edges), bool, m)
+        src, dst, given, directed = _edge_arrays(problem.edges, index)
         with np.errstate(over="ignore", invalid="ignore"):
             measured = pair_distances(problem.metric, points[src], points[dst])
         cost = np.where(np.isnan(given), measured, given)
@@ -88,3 +85,16 @@ def lower(problem: Problem) -> Instance:
         objective=problem.objective,
         views=views,
     )
+
+
+def _edge_arrays(edges, index: dict[str, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sources, targets, given costs (NaN: from the metric) and directedness of the listed edges."""
+    if isinstance(edges, EdgeTable):
+        src, dst = edges.indexed(index)
+        return src, dst, edges.costs, np.full(len(edges), edges.directed)
+    m = len(edges)
+    src = np.fromiter((index[e.source] for e in edges), np.int64, m)
+    dst = np.fromiter((index[e.target] for e in edges), np.int64, m)
+    given = np.fromiter((np.nan if e.cost is None else e.cost for e in edges), np.float64, m)
+    directed = np.fromiter((e.directed for e in edges), bool, m)
+    return src, dst, given, directed

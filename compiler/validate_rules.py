@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 from .errors import Diagnostic
+from .edge_table import EdgeTable
 from .ir import METRICS, Group, Problem, Span
 
 NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -120,6 +121,9 @@ def check_complete(problem: Problem, ctx: Context) -> Iterator[Diagnostic]:
 
 def check_edges(problem: Problem, ctx: Context) -> Iterator[Diagnostic]:
     """Known ends, no self-loops, finite costs >= 0, a cost or two points, no pair twice."""
+    if isinstance(problem.edges, EdgeTable):
+        yield from _check_table(problem.edges, problem.span_of("edges"), ctx)
+        return
     declared, has_point = ctx.declared, ctx.has_point
     arcs: dict[tuple[str, str], Span | None] = {}
     for edge in problem.edges:
@@ -152,6 +156,32 @@ def check_edges(problem: Problem, ctx: Context) -> Iterator[Diagnostic]:
             continue
         for p in pairs:
             arcs[p] = edge.span
+
+
+def _check_table(table: EdgeTable, span: Span | None, ctx: Context) -> Iterator[Diagnostic]:
+    """``check_edges`` on an EdgeTable, vectorized: the same rules, the first few offenders named."""
+    import numpy as np
+
+    used = np.zeros(len(table.names), bool)
+    used[table.sources] = used[table.targets] = True
+    for k in np.flatnonzero(used):
+        if table.names[k] not in ctx.declared:
+            yield Diagnostic(f"unknown node {table.names[k]}", span)
+    op = "->" if table.directed else "--"
+    for k in np.flatnonzero(table.sources == table.targets)[:5]:
+        e = table[k]
+        yield Diagnostic(f"self-loop {e.source} {op} {e.target}: a route never moves from a node to itself", span)
+    for k in np.flatnonzero(~(np.isfinite(table.costs) & (table.costs >= 0)))[:5]:
+        e = table[k]
+        yield Diagnostic(f"cost of {e.source} {op} {e.target} must be a finite number >= 0, got {e.cost}", span)
+    n = max(len(table.names), 1)
+    keys = table.sources * n + table.targets
+    if not table.directed:
+        keys = np.concatenate([keys, table.targets * n + table.sources])
+    keys = np.sort(keys)
+    for key in keys[1:][keys[1:] == keys[:-1]][:5]:
+        a, b = table.names[key // n], table.names[key % n]
+        yield Diagnostic(f"duplicate {'arc' if table.directed else 'edge'} {a} {op} {b}", span)
 
 
 V1_RULES: tuple[Rule, ...] = (check_header, check_nodes, check_ends, check_complete, check_edges)

@@ -205,7 +205,8 @@ class OrtoolsBackend(Backend):
             return solve_with_rules(self, instance, limit, warm_start, seed)
         view = large_view(instance)
         if view is not None:  # 400+ undirected nodes: construction, 2-opt/Or-opt, CP-SAT windows (scale.py)
-            return solve_large(self, instance, view, limit, warm_start, seed)
+            # the view (0.3 s on a complete 1,000-node instance) counts against the limit
+            return solve_large(self, instance, view, max(0.0, deadline - time.perf_counter()), warm_start, seed)
         model = self.compile(instance, solver, limit)
         info: dict[str, Any] = {"scale": model.scale}
         initial, how = None, None

@@ -121,8 +121,9 @@ def cycle_view(inst: Instance) -> CycleView | None:
         if hub is None:
             return None
         rest = (tails != hub) & (heads != hub)
-        firsts = {int(h): float(c) for t, h, c in zip(tails, heads, costs) if t == hub}
-        lasts = {int(t): float(c) for t, h, c in zip(tails, heads, costs) if h == hub}
+        out_of, into = tails == hub, heads == hub
+        firsts = dict(zip(heads[out_of].tolist(), costs[out_of].tolist()))
+        lasts = dict(zip(tails[into].tolist(), costs[into].tolist()))
         return _with_hubs(n, tails[rest], heads[rest], costs[rest], firsts, lasts, hub)
     if not inst.symmetric:
         return None
@@ -174,7 +175,8 @@ def _view(size, tails, heads, costs, extra, begin: int, node_of_hub=None) -> Cyc
     node_of_hub = node_of_hub or {}
     total = max([size] + [max(a, b) + 1 for a, b, _ in extra])
     cost: list[dict[int, float]] = [{} for _ in range(total)]
-    for a, b, c in zip(tails.tolist(), heads.tolist(), costs.tolist()):
+    once = tails < heads  # every caller's arcs come in mirrored pairs at one cost: read each pair once
+    for a, b, c in zip(tails[once].tolist(), heads[once].tolist(), costs[once].tolist()):
         cost[a][b] = c
         cost[b][a] = c
     for a, b, c in extra:

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from routec.compiler.ir import Edge, Node, Problem, Span
+from routec.compiler.edge_table import EdgeTable
+from routec.compiler.ir import Node, Problem, Span
 
 from .dist import DISTANCES, EXPLICIT_FORMATS, distance_matrix, layout, weight_count
 from .scan import NUMBER_RE, Diagnostics, Field, Section, decode, scan, tokens, whole_number
@@ -178,14 +179,6 @@ def _explicit(section: Section, n: int, fmt: str, symmetric: bool, diags: Diagno
     return m
 
 
-def _edges(matrix: np.ndarray, names: list[str], directed: bool) -> tuple[Edge, ...]:
-    """Every pair as an Edge with its cost, built in one sweep: i < j for TSP, all i ≠ j for ATSP."""
-    n = len(names)
-    ii, jj = np.nonzero(~np.eye(n, dtype=bool)) if directed else np.triu_indices(n, 1)
-    costs = matrix[ii, jj].tolist()
-    return tuple(Edge(names[i], names[j], directed, c) for i, j, c in zip(ii.tolist(), jj.tolist(), costs))
-
-
 def parse_tsplib(text: str | bytes, filename: str = "<tsplib>", dialect: Dialect = TSP_DIALECT) -> Problem:
     """A TSPLIB TSP or ATSP file as a closed-route Problem over all pairs; InputError on bad input."""
     if isinstance(text, bytes):
@@ -274,7 +267,7 @@ def parse_tsplib(text: str | bytes, filename: str = "<tsplib>", dialect: Dialect
         name=problem_name(one["NAME"].value if "NAME" in one else None, filename),
         route="closed",
         nodes=nodes,
-        edges=_edges(matrix, names, directed=dialect.types[kind]),
+        edges=EdgeTable.of_matrix(matrix, names, directed=dialect.types[kind]),
         title="; ".join(comments) if comments else None,
         spans=spans,
         **extra,
