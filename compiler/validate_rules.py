@@ -11,8 +11,8 @@ import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
-from .errors import Diagnostic
 from .edge_table import EdgeTable
+from .errors import Diagnostic
 from .ir import METRICS, Group, Problem, Span
 
 NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
