@@ -18,9 +18,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from routec.compiler.edge_table import EdgeTable
 from routec.compiler.errors import RoutecError
 from routec.compiler.instance import Instance
-from routec.compiler.ir import Edge, Node, Precedence, Problem, Span
+from routec.compiler.ir import Node, Precedence, Problem, Span
 
 from .read import MAX_NODES, problem_name
 from .scan import NUMBER_RE, Diagnostics, Section, decode, scan, tokens, whole_number
@@ -137,8 +138,7 @@ def parse_sop(text: str | bytes, filename: str = "<sop>") -> Problem:
     names = [f"v{k}" for k in range(1, n + 1)]
     off = ~np.eye(n, dtype=bool)
     ii, jj = np.nonzero(off & (m >= 0))
-    edges = tuple(Edge(names[i], names[j], True, c)
-                  for i, j, c in zip(ii.tolist(), jj.tolist(), m[ii, jj].tolist()))
+    edges = EdgeTable(names, ii, jj, m[ii, jj], directed=True)
     # -1 at (i, j): j before i; those with j = start or i = end only restate the ends.
     implied = np.zeros((n, n), dtype=bool)
     implied[:, 0] = True
