@@ -22,6 +22,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from .model import Formulation
 
 EPS = 1e-9
@@ -42,25 +44,31 @@ class ModelGraph:
 
     @classmethod
     def of(cls, f: Formulation) -> ModelGraph:
-        cost: dict[tuple[int, int], float] = {}
-        fixed: set[tuple[int, int]] = set()
-        for k in range(f.num_route):
-            a, b, c = int(f.route_tails[k]), int(f.route_heads[k]), float(f.col_cost[k])
-            cost[(a, b)] = c
-            if not f.directed:
-                cost[(b, a)] = c
-            if f.col_lower[k] >= 1:
-                fixed.update({(a, b), (b, a)})
-        succ: list[list[int]] = [[] for _ in range(f.num_nodes)]
-        pred: list[list[int]] = [[] for _ in range(f.num_nodes)]
-        for (a, b) in sorted(cost, key=cost.get):
-            succ[a].append(b)
-            pred[b].append(a)
-        return cls(f.num_nodes, f.directed, cost, succ, pred, fixed)
+        m = f.num_route
+        t, h = np.asarray(f.route_tails[:m], np.int64), np.asarray(f.route_heads[:m], np.int64)
+        c = np.asarray(f.col_cost[:m], float)
+        on = np.asarray(f.col_lower[:m], float) >= 1
+        if f.directed:
+            a, b, cost = t, h, c
+        else:  # both ways, each edge's two arcs side by side
+            a, b, cost = np.stack([t, h], 1).ravel(), np.stack([h, t], 1).ravel(), np.repeat(c, 2)
+        fixed = set(zip(t[on].tolist(), h[on].tolist())) | set(zip(h[on].tolist(), t[on].tolist()))
+        cheap = np.argsort(cost, kind="stable")  # arcs cheapest first, ties in column order
+        succ = _lists(a, b, cheap, f.num_nodes)
+        pred = _lists(b, a, cheap, f.num_nodes)
+        return cls(f.num_nodes, f.directed, dict(zip(zip(a.tolist(), b.tolist()), cost.tolist())), succ, pred,
+                   fixed)
 
     def walk_cost(self, walk: list[int]) -> float:
         c = self.cost
         return sum(c.get((a, b), float("inf")) for a, b in zip(walk, walk[1:] + walk[:1]))
+
+
+def _lists(ends: np.ndarray, others: np.ndarray, order: np.ndarray, size: int) -> list[list[int]]:
+    """``others`` grouped by ``ends``, each group in ``order`` (a 2 M-arc graph in numpy, not a Python sort)."""
+    grouped = order[np.argsort(ends[order], kind="stable")]
+    bounds = np.cumsum(np.bincount(ends, minlength=size))[:-1]
+    return [piece.tolist() for piece in np.split(others[grouped], bounds)]
 
 
 def initial_walk(f: Formulation, deadline: float) -> list[int] | None:

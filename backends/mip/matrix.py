@@ -50,6 +50,30 @@ class MatrixModel:
         self.row_upper.append(float(hi))
         self.row_names.append(name)
 
+    def add_cols(self, names: list[str], cost: list[float], lo: list[float], hi: list[float],
+                 integer: list[bool]) -> int:
+        """``add_col`` for many columns at once (lists of one length); the first new column's index."""
+        first = self.num_cols
+        self.col_names.extend(names)
+        self.col_cost.extend(cost)
+        self.col_lower.extend(lo)
+        self.col_upper.extend(hi)
+        self.col_integer.extend(integer)
+        return first
+
+    def add_rows(self, names: list[str], lengths: list[int], index: list[int], value: list[float],
+                 lo: list[float], hi: list[float]) -> None:
+        """``add_row`` for many rows at once: row r holds the next ``lengths[r]`` entries of index/value."""
+        end = self.row_start[-1]
+        for k in lengths:
+            end += k
+            self.row_start.append(end)
+        self.row_index.extend(index)
+        self.row_value.extend(value)
+        self.row_lower.extend(lo)
+        self.row_upper.extend(hi)
+        self.row_names.extend(names)
+
     def sizes(self) -> dict[str, int]:
         binaries = sum(1 for i, lo, hi in zip(self.col_integer, self.col_lower, self.col_upper)
                        if i and lo >= 0 and hi <= 1)

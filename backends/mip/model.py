@@ -98,23 +98,33 @@ def build(inst: Instance, subtour: SubtourKind = "dfj") -> Formulation:
     nodes = n + (0 if depot is None else 1)
     f = Formulation(inst, subtour, directed, nodes, depot, t, h)
     hi = 2.0 if (inst.closed and n == 2 and not directed) else 1.0
-    for k in range(len(t)):
-        f.add_col(f"x_{f.node_label(t[k])}_{f.node_label(h[k])}", c[k], lo[k], hi, True)
+    m = len(t)
+    label = [f.node_label(v) for v in range(nodes)]
+    # in bulk: a complete 2,000-node instance has 2 M columns, 10 s column by column
+    f.add_cols([f"x_{label[a]}_{label[b]}" for a, b in zip(t.tolist(), h.tolist())], c.tolist(), lo.tolist(),
+               [hi] * m, [True] * m)
     if n <= 1:
         return f
-    cols = np.arange(len(t))
-    for v in range(nodes):
-        if directed:
-            f.add_row(f"out_{f.node_label(v)}", cols[t == v], np.ones(int((t == v).sum())), 1, 1)
-            f.add_row(f"in_{f.node_label(v)}", cols[h == v], np.ones(int((h == v).sum())), 1, 1)
-        else:
-            at = (t == v) | (h == v)
-            f.add_row(f"degree_{f.node_label(v)}", cols[at], np.ones(int(at.sum())), 2, 2)
+    cols = np.arange(m)
+    if directed:  # rows out_0, in_0, out_1, in_1, ...: row 2v counts arcs leaving v, row 2v + 1 those entering
+        row_cols, row_len = _incident(np.concatenate([2 * t, 2 * h + 1]), np.concatenate([cols, cols]), 2 * nodes)
+        f.add_rows([f"{side}_{label[v]}" for v in range(nodes) for side in ("out", "in")], row_len.tolist(),
+                   row_cols.tolist(), [1.0] * len(row_cols), [1.0] * 2 * nodes, [1.0] * 2 * nodes)
+    else:
+        at_cols, at_len = _incident(np.concatenate([t, h]), np.concatenate([cols, cols]), nodes)
+        f.add_rows([f"degree_{label[v]}" for v in range(nodes)], at_len.tolist(), at_cols.tolist(),
+                   [1.0] * len(at_cols), [2.0] * nodes, [2.0] * nodes)
     if subtour == "flow":
         _add_flow(f)
     elif subtour == "mtz":
         _add_mtz(f)
     return f
+
+
+def _incident(ends: np.ndarray, cols: np.ndarray, nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """The columns at each node (ascending, node by node) and how many each node has."""
+    order = np.lexsort((cols, ends))
+    return cols[order], np.bincount(ends, minlength=nodes)
 
 
 def _add_flow(f: Formulation) -> None:
@@ -160,13 +170,18 @@ def route_values(f: Formulation, order: list[int]) -> np.ndarray | None:
     x = np.zeros(f.num_route)
     if inst.n <= 1:
         return x
-    walk = list(order) if inst.closed else [f.depot, *order]
-    key = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(f.route_tails, f.route_heads))}
-    for a, b in zip(walk, walk[1:] + walk[:1]):
-        k = key.get((a, b) if f.directed else (min(a, b), max(a, b)))
-        if k is None:
-            return None
-        x[k] += 1
+    walk = np.asarray(list(order) if inst.closed else [f.depot, *order], np.int64)
+    a, b = walk, np.roll(walk, -1)
+    if not f.directed:
+        a, b = np.minimum(a, b), np.maximum(a, b)
+    size = f.num_nodes
+    keys = f.route_tails * size + f.route_heads
+    by_key = np.argsort(keys, kind="stable")  # a lookup by sorting, not a dict of every column
+    wanted = a * size + b
+    at = np.minimum(np.searchsorted(keys[by_key], wanted), len(keys) - 1)
+    if len(keys) == 0 or np.any(keys[by_key[at]] != wanted):
+        return None
+    np.add.at(x, by_key[at], 1)
     if np.any(x < np.asarray(f.col_lower[: f.num_route])) or np.any(x > np.asarray(f.col_upper[: f.num_route])):
         return None
     return x
