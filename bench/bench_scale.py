@@ -10,6 +10,7 @@ Instances (written to --workdir, default a temporary folder):
   a planted route known to exist);
 - 3-regular Hamiltonian-cycle graphs with a planted cycle (a random perfect matching added to a
   random cycle, written as TSPLIB ``.hcp``), and ../shared/data/hcp/alb1000.hcp when present;
+- complete random EUC_2D instances (TSPLIB's kind), opt-in: ``--only rand1000 rand2000 rand2500``;
 - ``--parts N``: every CAD part of examples/parts (and ../shared/data/meshes) meshed to about N
   viewpoints by ``routec mesh`` — a route where the mesher finds one, else a walk (``revisit
   allowed``: the search runs on the shortest-path closure) — with ``ortools`` over several seeds
@@ -44,7 +45,7 @@ SHARED = HERE.parent.parent / "shared" / "data"
 @dataclass(frozen=True)
 class Case:
     name: str
-    kind: str  # "generate" | "cubic" | "file" | "mesh" (path: a mesh file, meshed to `nodes` viewpoints)
+    kind: str  # "generate" | "cubic" | "euclid" | "file" | "mesh" (path: a mesh file, meshed to `nodes` viewpoints)
     nodes: int
     edges: int = 0
     surface: str = "panel"
@@ -67,7 +68,18 @@ CASES = (
     Case("cubic2000", "cubic", 2000),
     Case("cubic5000", "cubic", 5000),
     Case("panel5000", "generate", 5000, 12500, "panel"),
+    # Complete instances (TSPLIB's kind: every pair an edge), opt-in; above 1,414 nodes mip:highs refuses.
+    Case("rand1000", "euclid", 1000, ortools_seconds=10.0, default=False),
+    Case("rand2000", "euclid", 2000, default=False),
+    Case("rand2500", "euclid", 2500, default=False),
 )
+
+
+def euclid_tsp(name: str, n: int, seed: int) -> str:
+    """``n`` cities uniform on a 100,000 square as TSPLIB EUC_2D text: a complete instance."""
+    xy = np.random.default_rng(seed).integers(0, 100_000, (n, 2))
+    body = "".join(f"{k + 1} {x} {y}\n" for k, (x, y) in enumerate(xy.tolist()))
+    return f"NAME : {name}\nTYPE : TSP\nDIMENSION : {n}\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n{body}EOF\n"
 
 
 def cubic_hcp(n: int, seed: int) -> str:
@@ -89,6 +101,11 @@ def cubic_hcp(n: int, seed: int) -> str:
 def materialise(case: Case, workdir: Path) -> Path | None:
     if case.kind == "file":
         return Path(case.path) if case.path and Path(case.path).exists() else None
+    if case.kind == "euclid":
+        out = workdir / f"{case.name}.tsp"
+        if not out.exists():
+            out.write_text(euclid_tsp(case.name, case.nodes, seed=case.nodes))
+        return out
     if case.kind == "cubic":
         out = workdir / f"{case.name}.hcp"
         if not out.exists():

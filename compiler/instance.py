@@ -86,10 +86,13 @@ class Instance:
         if not np.all(np.isfinite(costs)) or np.any(costs < 0):
             raise ValueError("arc costs must be finite and >= 0")
         keys = tails * max(n, 1) + heads
-        order = np.argsort(keys, kind="stable")
-        keys = keys[order]
-        if len(keys) > 1 and np.any(keys[1:] == keys[:-1]):
-            raise ValueError("an arc is listed twice")
+        if len(keys) > 1 and np.all(keys[1:] > keys[:-1]):  # already in order, each arc once (a copy's arcs)
+            order = np.arange(len(keys))  # still a copy: the caller's arrays must not alias the instance's
+        else:
+            order = np.argsort(keys, kind="stable")
+            keys = keys[order]
+            if len(keys) > 1 and np.any(keys[1:] == keys[:-1]):
+                raise ValueError("an arc is listed twice")
         for attr, value in (("tails", tails[order]), ("heads", heads[order]), ("costs", costs[order])):
             value.setflags(write=False)
             object.__setattr__(self, attr, value)
@@ -148,8 +151,10 @@ class Instance:
     @cached_property
     def symmetric(self) -> bool:
         """Every arc has its reverse at the same cost (an undirected problem)."""
-        rev = self.arc_ids(self.heads, self.tails)
-        return bool(np.all(rev >= 0) and np.allclose(self.costs[rev], self.costs, rtol=0, atol=0))
+        # the reversed arcs, sorted (a radix sort of int64 keys): symmetric when they are the arcs again
+        reversed_keys = self.heads * max(self.n, 1) + self.tails
+        order = np.argsort(reversed_keys, kind="stable")
+        return bool(np.array_equal(reversed_keys[order], self._keys) and np.array_equal(self.costs[order], self.costs))
 
     @cached_property
     def features(self) -> frozenset[Feature]:

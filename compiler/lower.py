@@ -38,9 +38,10 @@ def lower(problem: Problem) -> Instance:
                 f"({len(bad)} pairs overflow); scale the coordinates down", problem.span_of("edges"))])
     else:
         src, dst, given, directed = _edge_arrays(problem.edges, index)
+        cost = given.copy()
+        missing = np.flatnonzero(np.isnan(given))  # only these are measured (a TSPLIB matrix gives every cost)
         with np.errstate(over="ignore", invalid="ignore"):
-            measured = pair_distances(problem.metric, points[src], points[dst])
-        cost = np.where(np.isnan(given), measured, given)
+            cost[missing] = pair_distances(problem.metric, points[src[missing]], points[dst[missing]])
         bad = np.flatnonzero(~np.isfinite(cost))
         if len(bad):
             raise InputError([Diagnostic(

@@ -59,6 +59,11 @@ IMPROVE_SECONDS = 1.0
 GROUPS_FEATURES = frozenset({Feature.GROUPS, Feature.CLOSED, Feature.OPEN, Feature.FIXED_START,
                              Feature.FIXED_END, Feature.DIRECTED})
 
+#: The LP of every pair of a complete 2,000-node instance (2 M columns) took 3.9 GB and overran a 30 s
+#: limit by 10 s, with no bound worth having; a sparse core with pricing would be the way past this.
+MAX_ROUTE_COLUMNS = 1_000_000
+COMPLETE_NODES_AT_MOST = 1414
+
 STATUS = {"optimal": Status.OPTIMAL, "feasible": Status.FEASIBLE, "infeasible": Status.INFEASIBLE,
           "unknown": Status.UNKNOWN}
 
@@ -103,8 +108,15 @@ class MipBackend(Backend):
 
     def refusal(self, instance: Instance, solver: str) -> str | None:
         why = super().refusal(instance, solver)
-        if why or solver != "gurobi" or licence_file() is not None:
+        if why:
             return why
+        columns = instance.num_arcs // (2 if instance.symmetric else 1)
+        if columns > MAX_ROUTE_COLUMNS:
+            return (f"its model would hold {columns:,} route columns, one per "
+                    f"{'edge' if instance.symmetric else 'arc'} (at most {MAX_ROUTE_COLUMNS:,}: a complete "
+                    f"instance of about {COMPLETE_NODES_AT_MOST:,} nodes); use --backend ortools or lkh")
+        if solver != "gurobi" or licence_file() is not None:
+            return None
         variables, constraints = mip_model.model_size(instance)
         if max(variables, constraints) > GUROBI_SIZE_LIMIT:
             return too_large_message(variables, constraints)

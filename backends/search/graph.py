@@ -56,7 +56,7 @@ class CycleGraph:
         if k not in self._picked:
             chosen: list[set[int]] = [set() for _ in range(self.size)]
             for u, nbrs in enumerate(self.cost):
-                for v in sorted(nbrs, key=nbrs.__getitem__)[:k]:
+                for v in _cheapest(nbrs, k):
                     chosen[u].add(v)
                     chosen[v].add(u)
             self._picked[k] = CycleGraph(self.size, self.cost, [sorted(c) for c in chosen])
@@ -67,6 +67,19 @@ class CycleGraph:
         if len(t) != self.size or len(set(t)) != self.size:
             return False
         return all(b in self.cost[a] for a, b in zip(t, t[1:] + t[:1]))
+
+
+def _cheapest(nbrs: dict[int, float], k: int) -> list[int]:
+    """The ``k`` cheapest keys of ``nbrs``, ties taken in insertion order (as a stable sort would; numpy's
+    partition when the node has many edges)."""
+    if len(nbrs) <= 4 * k:
+        return sorted(nbrs, key=nbrs.__getitem__)[:k]
+    keys = np.fromiter(nbrs.keys(), np.int64, len(nbrs))
+    values = np.fromiter(nbrs.values(), np.float64, len(nbrs))
+    kth = np.partition(values, k - 1)[k - 1]
+    below = np.flatnonzero(values < kth)
+    pick = np.concatenate([below, np.flatnonzero(values == kth)[: k - len(below)]])
+    return keys[pick].tolist()
 
 
 @dataclass
@@ -174,11 +187,15 @@ def _with_hubs(n, tails, heads, costs, firsts: dict[int, float], lasts: dict[int
 def _view(size, tails, heads, costs, extra, begin: int, node_of_hub=None) -> CycleView:
     node_of_hub = node_of_hub or {}
     total = max([size] + [max(a, b) + 1 for a, b, _ in extra])
-    cost: list[dict[int, float]] = [{} for _ in range(total)]
-    once = tails < heads  # every caller's arcs come in mirrored pairs at one cost: read each pair once
-    for a, b, c in zip(tails[once].tolist(), heads[once].tolist(), costs[once].tolist()):
-        cost[a][b] = c
-        cost[b][a] = c
+    # Every caller's arcs come in mirrored pairs at one cost, so a node's edges are its out-arcs:
+    # one dict per node straight from the arcs sorted by tail (heads ascending, as a loop would insert).
+    if len(tails) > 1 and np.any(tails[1:] < tails[:-1]):
+        by_tail = np.lexsort((heads, tails))
+        tails, heads, costs = tails[by_tail], heads[by_tail], costs[by_tail]
+    bounds = np.searchsorted(tails, np.arange(total + 1)).tolist()
+    head_list, cost_list = heads.tolist(), costs.tolist()
+    cost: list[dict[int, float]] = [dict(zip(head_list[bounds[v]:bounds[v + 1]], cost_list[bounds[v]:bounds[v + 1]]))
+                                    for v in range(total)]
     for a, b, c in extra:
         cost[a][b] = c
         cost[b][a] = c

@@ -28,6 +28,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .graph import CycleGraph, CycleView, cycle_view
 from .greedy import greedy_cycle
 from .lk import chained_lk
@@ -73,7 +75,10 @@ def lower_bound(graph: CycleGraph) -> float:
     """Σ over nodes of half its two cheapest edges: no Hamiltonian cycle costs less."""
     total = 0.0
     for nbrs in graph.cost:
-        two = sorted(nbrs.values())[:2]
+        if len(nbrs) > 64:  # a dense graph's node: numpy's partition, not a sort of every edge
+            two = np.partition(np.fromiter(nbrs.values(), np.float64, len(nbrs)), 1)[:2].tolist()
+        else:
+            two = sorted(nbrs.values())[:2]
         total += sum(two) / 2.0
     return total
 

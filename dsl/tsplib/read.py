@@ -20,8 +20,12 @@ from routec.compiler.ir import Node, Problem, Span
 from .dist import DISTANCES, EXPLICIT_FORMATS, distance_matrix, layout, weight_count
 from .scan import NUMBER_RE, Diagnostics, Field, Section, decode, scan, tokens, whole_number
 
-#: Every pair becomes an Edge object, so the front end stays below this size (≈ 500,000 edges).
-MAX_NODES = 1000
+#: Nodes of a symmetric TSP at most: every pair is an edge of the instance (3.1 M at 2,500), held
+#: as arrays (compiler/edge_table.py). Beyond this an implicit metric is needed, not an edge list.
+MAX_NODES = 2500
+#: Nodes of every other kind at most: an ATSP lists n² arcs, and the groups and precedence
+#: searches were measured up to this size.
+MAX_OTHER_NODES = 1000
 
 TYPES = ("TSP", "ATSP")
 
@@ -85,7 +89,7 @@ def _word(f: Field | None, diags: Diagnostics, allowed: tuple[str, ...] | dict, 
     return word.upper()
 
 
-def _dimension(f: Field | None, diags: Diagnostics, type_span: Span | None) -> int | None:
+def _dimension(f: Field | None, diags: Diagnostics, type_span: Span | None, kind: str | None) -> int | None:
     if f is None:
         diags.error("missing DIMENSION (the number of nodes)", type_span)
         return None
@@ -94,8 +98,9 @@ def _dimension(f: Field | None, diags: Diagnostics, type_span: Span | None) -> i
     if n is None or n < 1:
         diags.error(f"DIMENSION must be a whole number of nodes >= 1, got {value!r}", f.value_span)
         return None
-    if n > MAX_NODES:
-        diags.error(f"DIMENSION {value} is above routec's TSPLIB limit of {MAX_NODES} nodes "
+    limit = MAX_NODES if kind == "TSP" else MAX_OTHER_NODES
+    if n > limit:
+        diags.error(f"DIMENSION {value} is above routec's limit of {limit} nodes for TYPE {kind or '?'} "
                     "(every pair becomes an edge)", f.value_span)
         return None
     return n
@@ -194,7 +199,7 @@ def parse_tsplib(text: str | bytes, filename: str = "<tsplib>", dialect: Dialect
     kind = _word(one.get("TYPE"), diags, tuple(dialect.types), "TYPE")
     if "TYPE" not in one:
         diags.error(f"missing TYPE ({' or '.join(dialect.types)})", Span(filename, 1, 1))
-    n = _dimension(one.get("DIMENSION"), diags, type_span or Span(filename, 1, 1))
+    n = _dimension(one.get("DIMENSION"), diags, type_span or Span(filename, 1, 1), kind)
     weight_types = (*DISTANCES, "EXPLICIT")
     wtype = _word(one.get("EDGE_WEIGHT_TYPE"), diags, weight_types, "EDGE_WEIGHT_TYPE")
     if "EDGE_WEIGHT_TYPE" not in one:
