@@ -14,7 +14,7 @@ from routec.compiler.errors import InputError
 from routec.compiler.ir import Node, Problem
 from routec.compiler.lower import lower
 from routec.compiler.validate import validate
-from routec.dsl.tsplib import MAX_NODES, MAX_OTHER_NODES, parse_tsplib
+from routec.dsl.tsplib import MAX_NODES, MAX_DIRECTED_NODES, parse_tsplib
 
 
 def _problem(edges, n: int) -> Problem:
@@ -54,16 +54,28 @@ def _coords(n: int, kind: str = "TSP") -> str:
     return f"NAME : r{n}\nTYPE : {kind}\nDIMENSION : {n}\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n{body}\nEOF\n"
 
 
-def test_a_symmetric_tsp_above_the_other_kinds_limit_is_read():
+def test_a_symmetric_tsp_above_the_directed_limit_is_read():
     """Tests that a 1,500-node TSP is read (its 1.1 M pairs as one table) and an ATSP of that size is refused."""
-    assert MAX_OTHER_NODES < 1500 <= MAX_NODES
+    assert MAX_DIRECTED_NODES < 1500 <= MAX_NODES
     problem = parse_tsplib(_coords(1500), "r.tsp")
     assert isinstance(problem.edges, EdgeTable) and len(problem.edges) == 1500 * 1499 // 2
     inst = lower(problem)
     assert inst.n == 1500 and inst.symmetric
     with pytest.raises(InputError) as info:
         parse_tsplib(_coords(1500, "ATSP"), "r.atsp")
-    assert f"limit of {MAX_OTHER_NODES} nodes for TYPE ATSP" in info.value.diagnostics[0].message
+    assert f"limit of {MAX_DIRECTED_NODES} nodes for TYPE ATSP" in info.value.diagnostics[0].message
+
+
+def test_a_gtsp_above_the_directed_limit_is_read():
+    """Tests that a symmetric GTSP of 1,200 nodes (GTSPLIB's largest have 1,084 and 1,173) is read with its sets."""
+    from routec.dsl.tsplib.gtsp import parse_gtsp
+
+    text = _coords(1200).replace("TYPE : TSP", "TYPE : GTSP\nGTSP_SETS : 240").replace("EOF\n", "")
+    text += "GTSP_SET_SECTION\n" + "".join(f"{s + 1} " + " ".join(str(5 * s + k + 1) for k in range(5)) + " -1\n"
+                                          for s in range(240)) + "EOF\n"
+    problem = parse_gtsp(text, "g.gtsp")
+    assert isinstance(problem.edges, EdgeTable) and len(problem.groups) == 240
+    assert lower(problem).n == 1200
 
 
 def test_the_mip_refuses_a_model_of_every_pair_above_its_column_limit(tmp_path):

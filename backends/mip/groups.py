@@ -90,21 +90,23 @@ class GroupsModel(GroupsSeparation):
 
     def rows(self):
         """(lower, upper, index, value) of every structural row."""
-        m = len(self.tails)
-        cols = np.arange(m)
+        cols = np.arange(len(self.tails))
+        need = 1.0 if self.directed else 2.0
+        # row r of node r // sides: directed, the arcs out of it then those into it; undirected, its edges
+        sides = 2 if self.directed else 1
+        keys = np.r_[2 * self.tails, 2 * self.heads + 1] if self.directed else np.r_[self.tails, self.heads]
+        both = np.r_[cols, cols]
+        at = both[np.lexsort((both, keys))].tolist()  # each row's columns ascending, rows in order
+        bounds = np.r_[0, np.cumsum(np.bincount(keys, minlength=sides * self.num_nodes))].tolist()
         out = []
-        sides = [(self.tails,), (self.heads,)] if self.directed else [(self.tails, self.heads)]
-        for v in range(self.num_nodes):
-            for ends in sides:
-                at = np.zeros(m, bool)
-                for e in ends:
-                    at |= e == v
-                idx, val = list(cols[at]), [1.0] * int(at.sum())
-                need = 1.0 if self.directed else 2.0
-                if v in self.y_col:
-                    out.append((0.0, 0.0, idx + [self.y_col[v]], val + [-need]))
-                else:
-                    out.append((need, need, idx, val))
+        for r in range(sides * self.num_nodes):
+            v = r // sides
+            idx = at[bounds[r]:bounds[r + 1]]
+            val = [1.0] * len(idx)
+            if v in self.y_col:
+                out.append((0.0, 0.0, idx + [self.y_col[v]], val + [-need]))
+            else:
+                out.append((need, need, idx, val))
         for members in self.inst.groups:
             out.append((1.0, 1.0, [self.y_col[v] for v in members], [1.0] * len(members)))
         return out
@@ -125,13 +127,19 @@ class GroupsModel(GroupsSeparation):
         """The column values of a route (one robot, no revisits), or None when the model has no such route."""
         x = np.zeros(self.num_cols)
         tour = list(route) if self.depot is None else [self.depot, *route]
-        key = {(int(a), int(b)): j for j, (a, b) in enumerate(zip(self.tails, self.heads))}
-        pairs = list(zip(tour, tour[1:] + tour[:1])) if len(tour) > 1 else []
-        for a, b in pairs:
-            j = key.get((a, b) if self.directed else (min(a, b), max(a, b)))
-            if j is None:
+        if len(tour) > 1:
+            a = np.asarray(tour, np.int64)
+            b = np.roll(a, -1)
+            if not self.directed:
+                a, b = np.minimum(a, b), np.maximum(a, b)
+            size = max(int(self.tails.max(initial=0)), int(self.heads.max(initial=0)), int(a.max())) + 1
+            keys = self.tails * size + self.heads
+            by_key = np.argsort(keys, kind="stable")  # a lookup by sorting, not a dict of every column
+            wanted = a * size + b
+            at = np.minimum(np.searchsorted(keys[by_key], wanted), max(len(keys) - 1, 0))
+            if len(keys) == 0 or np.any(keys[by_key[at]] != wanted):
                 return None
-            x[j] += 1
+            np.add.at(x, by_key[at], 1)
         for v in route:
             if v in self.y_col:
                 x[self.y_col[v]] += 1

@@ -20,12 +20,11 @@ from routec.compiler.ir import Node, Problem, Span
 from .dist import DISTANCES, EXPLICIT_FORMATS, distance_matrix, layout, weight_count
 from .scan import NUMBER_RE, Diagnostics, Field, Section, decode, scan, tokens, whole_number
 
-#: Nodes of a symmetric TSP at most: every pair is an edge of the instance (3.1 M at 2,500), held
+#: Nodes of a symmetric instance (TSP, GTSP) at most: every pair is an edge (3.1 M at 2,500), held
 #: as arrays (compiler/edge_table.py). Beyond this an implicit metric is needed, not an edge list.
 MAX_NODES = 2500
-#: Nodes of every other kind at most: an ATSP lists n² arcs, and the groups and precedence
-#: searches were measured up to this size.
-MAX_OTHER_NODES = 1000
+#: Nodes of a directed one (ATSP, AGTSP, SOP) at most: its matrix lists n² arcs, twice the pairs.
+MAX_DIRECTED_NODES = 1000
 
 TYPES = ("TSP", "ATSP")
 
@@ -89,7 +88,8 @@ def _word(f: Field | None, diags: Diagnostics, allowed: tuple[str, ...] | dict, 
     return word.upper()
 
 
-def _dimension(f: Field | None, diags: Diagnostics, type_span: Span | None, kind: str | None) -> int | None:
+def _dimension(f: Field | None, diags: Diagnostics, type_span: Span | None, kind: str | None,
+               directed: bool) -> int | None:
     if f is None:
         diags.error("missing DIMENSION (the number of nodes)", type_span)
         return None
@@ -98,7 +98,7 @@ def _dimension(f: Field | None, diags: Diagnostics, type_span: Span | None, kind
     if n is None or n < 1:
         diags.error(f"DIMENSION must be a whole number of nodes >= 1, got {value!r}", f.value_span)
         return None
-    limit = MAX_NODES if kind == "TSP" else MAX_OTHER_NODES
+    limit = MAX_DIRECTED_NODES if directed else MAX_NODES
     if n > limit:
         diags.error(f"DIMENSION {value} is above routec's limit of {limit} nodes for TYPE {kind or '?'} "
                     "(every pair becomes an edge)", f.value_span)
@@ -199,7 +199,8 @@ def parse_tsplib(text: str | bytes, filename: str = "<tsplib>", dialect: Dialect
     kind = _word(one.get("TYPE"), diags, tuple(dialect.types), "TYPE")
     if "TYPE" not in one:
         diags.error(f"missing TYPE ({' or '.join(dialect.types)})", Span(filename, 1, 1))
-    n = _dimension(one.get("DIMENSION"), diags, type_span or Span(filename, 1, 1), kind)
+    n = _dimension(one.get("DIMENSION"), diags, type_span or Span(filename, 1, 1), kind,
+                   directed=kind is None or dialect.types[kind])
     weight_types = (*DISTANCES, "EXPLICIT")
     wtype = _word(one.get("EDGE_WEIGHT_TYPE"), diags, weight_types, "EDGE_WEIGHT_TYPE")
     if "EDGE_WEIGHT_TYPE" not in one:

@@ -23,7 +23,7 @@ from routec.compiler.errors import RoutecError
 from routec.compiler.instance import Instance
 from routec.compiler.ir import Node, Precedence, Problem, Span
 
-from .read import MAX_OTHER_NODES, problem_name
+from .read import MAX_DIRECTED_NODES, problem_name
 from .scan import NUMBER_RE, Diagnostics, Section, decode, scan, tokens, whole_number
 
 SPEC_KEYS = frozenset({"NAME", "TYPE", "COMMENT", "DIMENSION", "EDGE_WEIGHT_TYPE", "EDGE_WEIGHT_FORMAT"})
@@ -124,8 +124,8 @@ def parse_sop(text: str | bytes, filename: str = "<sop>") -> Problem:
         diags.error("missing DIMENSION (the number of nodes)", Span(filename, 1, 1))
     else:
         n = whole_number(one["DIMENSION"].value)
-        if n is None or not 1 <= n <= MAX_OTHER_NODES:
-            diags.error(f"DIMENSION must be a whole number of nodes from 1 to {MAX_OTHER_NODES}, "
+        if n is None or not 1 <= n <= MAX_DIRECTED_NODES:
+            diags.error(f"DIMENSION must be a whole number of nodes from 1 to {MAX_DIRECTED_NODES}, "
                         f"got {one['DIMENSION'].value.strip()!r}", one["DIMENSION"].value_span)
             n = None
     wsec = sections.get("EDGE_WEIGHT_SECTION")
