@@ -14,7 +14,7 @@ from routec.compiler.errors import InputError
 from routec.compiler.ir import Node, Problem
 from routec.compiler.lower import lower
 from routec.compiler.validate import validate
-from routec.dsl.tsplib import MAX_NODES, MAX_DIRECTED_NODES, parse_tsplib
+from routec.dsl.tsplib import MAX_DIRECTED_NODES, MAX_NODES, parse_tsplib
 
 
 def _problem(edges, n: int) -> Problem:

@@ -11,11 +11,11 @@ with the file, line and column of the offending token. Writing refuses what TSPL
 
 from __future__ import annotations
 
-from .read import MAX_NODES, MAX_DIRECTED_NODES, load_tsplib, parse_tsplib, problem_name
+from .read import MAX_DIRECTED_NODES, MAX_NODES, load_tsplib, parse_tsplib, problem_name
 from .tour import format_tour, load_tour, read_tour, write_tour
 from .write import format_tsplib, write_tsplib
 
 __all__ = [
-    "MAX_NODES", "MAX_DIRECTED_NODES", "format_tour", "format_tsplib", "load_tour", "load_tsplib", "parse_tsplib",
+    "MAX_DIRECTED_NODES", "MAX_NODES", "format_tour", "format_tsplib", "load_tour", "load_tsplib", "parse_tsplib",
     "problem_name", "read_tour", "write_tour", "write_tsplib",
 ]
