@@ -19,6 +19,8 @@ import time
 
 import numpy as np
 
+from ..disjoint_sets import DisjointSets
+
 #: Above this many nodes ``node_cuts`` tests the support's components only: Stoer–Wagner's phases
 #: hold an n × n matrix (216 MB at 5,200 nodes).
 PHASE_CUT_MAX_NODES = 2000
@@ -239,17 +241,10 @@ def _reachable(cap, flow, source: int) -> set[int]:
 
 def _pieces(n: int, tails: np.ndarray, heads: np.ndarray) -> list[list[int]]:
     """Connected components (node lists) of the graph on n nodes with these edges."""
-    parent = list(range(n))
-
-    def find(a: int) -> int:
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
+    sets = DisjointSets(n)
     for a, b in zip(tails.tolist(), heads.tolist()):
-        parent[find(a)] = find(b)
+        sets.union(a, b)
     out: dict[int, list[int]] = {}
     for v in range(n):
-        out.setdefault(find(v), []).append(v)
+        out.setdefault(sets.find(v), []).append(v)
     return list(out.values())

@@ -29,6 +29,7 @@ from typing import Literal
 import numpy as np
 from routec.compiler.instance import Instance
 
+from ..disjoint_sets import DisjointSets
 from .matrix import MatrixModel
 
 SubtourKind = Literal["dfj", "flow", "mtz"]
@@ -317,19 +318,10 @@ def _side(f: Formulation, nodes: set[int], n: int) -> set[int]:
 
 def _components(n: int, a: np.ndarray, b: np.ndarray, keep: np.ndarray) -> np.ndarray:
     """Component label (0, 1, …) of each node in the graph of the edges (a[k], b[k]) with keep[k]."""
-    parent = list(range(n))
-
-    def find(v: int) -> int:
-        while parent[v] != v:
-            parent[v] = parent[parent[v]]
-            v = parent[v]
-        return v
-
+    sets = DisjointSets(n)
     for u, v in zip(a[keep].tolist(), b[keep].tolist()):
-        ru, rv = find(u), find(v)
-        if ru != rv:
-            parent[ru] = rv
-    roots = [find(v) for v in range(n)]
+        sets.union(u, v)
+    roots = [sets.find(v) for v in range(n)]
     _, labels = np.unique(roots, return_inverse=True)
     return labels
 

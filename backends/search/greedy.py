@@ -15,6 +15,7 @@ complete), there is no greedy cycle and the caller falls back to Pósa.
 
 from __future__ import annotations
 
+from ..disjoint_sets import DisjointSets
 from .graph import CycleGraph
 
 
@@ -25,22 +26,12 @@ def greedy_cycle(graph: CycleGraph, k: int) -> list[int] | None:
         return None
     lists = graph.candidates(k).neighbours
     edges = sorted({(cost[u][v], min(u, v), max(u, v)) for u in range(n) for v in lists[u]})
-    root = list(range(n))
-
-    def find(x: int) -> int:
-        while root[x] != x:
-            root[x] = root[root[x]]
-            x = root[x]
-        return x
-
+    joined = DisjointSets(n)
     adj: list[list[int]] = [[] for _ in range(n)]
     for _, u, v in edges:
-        if len(adj[u]) < 2 and len(adj[v]) < 2:
-            ru, rv = find(u), find(v)
-            if ru != rv:
-                root[ru] = rv
-                adj[u].append(v)
-                adj[v].append(u)
+        if len(adj[u]) < 2 and len(adj[v]) < 2 and joined.union(u, v):
+            adj[u].append(v)
+            adj[v].append(u)
     fragments = _paths(adj)
     tour = fragments.pop()
     while fragments:
