@@ -1,7 +1,9 @@
 """Static analysis: each rule fires on its textbook case with a reason in words."""
 
 import pytest
-from routec.compiler.analysis import analyze
+from hypothesis import given
+from hypothesis import strategies as st
+from routec.compiler.analysis import analyze, strongly_connected_components
 from routec.compiler.instance import Instance
 
 
@@ -53,3 +55,19 @@ def test_degree_and_component_figures():
     a = analyze(inst(4, [(0, 1), (1, 2), (2, 3), (3, 1)]))
     assert (a.min_degree, a.max_degree, a.weak_components, a.strong_components) == (1, 3, 1, 1)
     assert a.leaves == ("v0",)
+
+
+@given(st.integers(1, 14).flatmap(lambda n: st.tuples(
+    st.just(n), st.sets(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)).filter(lambda e: e[0] != e[1]),
+                        max_size=3 * n), st.booleans(), st.booleans())))
+def test_the_vectorized_connectivity_counts_what_tarjan_counts(case):
+    """Tests that analyze's two searches and its Tarjan fallback give Tarjan's component counts on any digraph."""
+    n, arcs, undirected, closed = case
+    if undirected:  # one arc each way per edge
+        arcs = {(min(a, b), max(a, b)) for a, b in arcs}
+    instance = inst(n, sorted(arcs), closed=closed, undirected=undirected)
+    succ = [list(map(int, instance.successors(v))) for v in range(n)]
+    both = [sorted(set(succ[v]) | set(map(int, instance.predecessors(v)))) for v in range(n)]
+    got = analyze(instance)
+    assert got.strong_components == len(set(strongly_connected_components(n, succ)))
+    assert got.weak_components == len(set(strongly_connected_components(n, both)))
