@@ -19,12 +19,14 @@ def _ctrl_c() -> None:
 
 
 def test_the_first_ctrl_c_requests_a_stop_and_the_second_raises():
-    """Tests that a scope turns the first SIGINT into a stop request and lets the second one raise."""
+    """Tests that a scope turns the first SIGINT into a stop request, lets the second one raise, and
+    restores the handler it found (SIG_IGN when run in the background, as CI does)."""
+    before = signal.getsignal(signal.SIGINT)
     with pytest.raises(KeyboardInterrupt), interruptible() as scope:
         _ctrl_c()
         assert stop_requested() and scope.signalled
         _ctrl_c()
-    assert not stop_requested() and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert not stop_requested() and signal.getsignal(signal.SIGINT) is before
 
 
 def test_a_ctrl_c_after_the_work_is_still_reported_by_the_scope():
