@@ -57,25 +57,35 @@ def test_a_ctrl_c_in_a_nested_scope_stops_the_scopes_around_it():
     assert first.signalled and second.stopped and batch.signalled
 
 
-def test_a_ctrl_c_between_batch_solves_is_not_lost_to_code_that_swallows_it():
-    """Tests that a SIGINT landing in code that swallows KeyboardInterrupt (as a finalizer does) still stops a batch."""
+@pytest.mark.parametrize("started_with", ["default handler", "SIGINT ignored"])
+def test_a_ctrl_c_between_batch_solves_stops_the_batch(started_with):
+    """Tests that a SIGINT between two solves of a batch stops it after that row: when the handler
+    found raises KeyboardInterrupt in code that swallows it (as a finalizer does), and when the
+    process started with SIGINT ignored (a background job of a non-interactive shell, as CI runs
+    the tests), where the handler restored between solves used to drop it."""
     import numpy as np
     from routec.compiler.instance import Instance
 
     from routec.batch.runner import BatchInterrupted, run_tasks
     from routec.benchtable import plan_bench
 
+    if started_with == "SIGINT ignored":
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     ii, jj = np.nonzero(~np.eye(6, dtype=bool))
     inst = Instance("tiny", tuple(f"v{k}" for k in range(6)), False, ii, jj, 1.0 + (ii * jj % 5))
     plan = plan_bench([("tiny", inst)], ["exact"], runs=6, time_limit=5.0)
     rows = []
 
-    def swallowing(result):
+    def between_solves(result):
         rows.append(result.row)
         if len(rows) == 2:
             with contextlib.suppress(KeyboardInterrupt):  # what a finalizer does with an exception it raises
                 _ctrl_c()
 
-    with pytest.raises(BatchInterrupted) as stopped:
-        run_tasks(plan.tasks, plan.instances, swallowing)
+    try:
+        with pytest.raises(BatchInterrupted) as stopped:
+            run_tasks(plan.tasks, plan.instances, between_solves)
+    finally:
+        if started_with == "SIGINT ignored":
+            signal.signal(signal.SIGINT, previous)
     assert len(rows) == 2 and stopped.value.outcome.completed == 2
