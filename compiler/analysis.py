@@ -88,12 +88,17 @@ def _names(inst: Instance, ks) -> str:
     return s + (f" and {len(ks) - 5} more" if len(ks) > 5 else "")
 
 
-def _reached(n: int, tails: np.ndarray, heads: np.ndarray, root: int) -> np.ndarray:
-    """Which nodes the arcs ``tails -> heads`` reach from ``root``: a breadth-first search, one numpy step a level."""
-    order = np.argsort(tails, kind="stable")
-    adj = heads[order]
+def _csr(n: int, tails: np.ndarray, heads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The arcs ``tails -> heads`` grouped by tail: row pointers and heads."""
     ptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(tails, minlength=n), out=ptr[1:])
+    return ptr, heads[np.argsort(tails, kind="stable")]
+
+
+def _reached(ptr: np.ndarray, adj: np.ndarray, root: int) -> np.ndarray:
+    """Which nodes the arcs (``adj[ptr[v]:ptr[v + 1]]`` leave v) reach from ``root``: a breadth-first
+    search, one numpy step a level."""
+    n = len(ptr) - 1
     seen = np.zeros(n, bool)
     seen[root] = True
     frontier = np.array([root], np.int64)
@@ -128,13 +133,14 @@ def analyze(inst: Instance) -> Analysis:
     # The usual case, one strongly connected piece, is settled by two vectorized searches; Tarjan's
     # Python loop (2 s on a complete 1,000-node instance) runs only when it is not.
     succ: list[list[int]] | None = None
-    if n and _reached(n, t, h, 0).all() and _reached(n, h, t, 0).all():
+    # (the instance's arcs are already grouped by tail: its own row pointers serve the forward search)
+    if n and _reached(inst._succ_ptr, h, 0).all() and _reached(*_csr(n, h, t), 0).all():
         comp = weak = [0] * n
     else:
         succ = _lists(n, t, h)
         comp = strongly_connected_components(n, succ)
         both_t, both_h = np.concatenate([t, h]), np.concatenate([h, t])
-        if n and _reached(n, both_t, both_h, 0).all():
+        if n and _reached(*_csr(n, both_t, both_h), 0).all():
             weak = [0] * n
         else:  # on the symmetric closure an SCC is a weak component
             weak = strongly_connected_components(n, _lists(n, both_t, both_h))

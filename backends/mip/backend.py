@@ -39,6 +39,7 @@ turns out limited too.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, ClassVar
 
@@ -62,7 +63,8 @@ GROUPS_FEATURES = frozenset({Feature.GROUPS, Feature.CLOSED, Feature.OPEN, Featu
 #: The LP of every pair of a complete 2,000-node instance (2 M columns) took 3.9 GB and overran a 30 s
 #: limit by 10 s, with no bound worth having; a sparse core with pricing would be the way past this.
 MAX_ROUTE_COLUMNS = 1_000_000
-COMPLETE_NODES_AT_MOST = 1414
+#: The largest complete instance under that limit (n (n - 1) / 2 edges), for the refusal's message.
+COMPLETE_NODES_AT_MOST = (1 + math.isqrt(1 + 8 * MAX_ROUTE_COLUMNS)) // 2
 
 STATUS = {"optimal": Status.OPTIMAL, "feasible": Status.FEASIBLE, "infeasible": Status.INFEASIBLE,
           "unknown": Status.UNKNOWN}

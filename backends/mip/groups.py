@@ -27,7 +27,7 @@ from routec.compiler.interrupt import stop_requested
 
 from ..highs import interrupt_when, new_highs, stop_on_request
 from .groups_cuts import GroupsSeparation
-from .model import fractional_cut_sets
+from .model import fractional_cut_sets, incident_columns, walk_columns
 from .solvers import Outcome
 
 
@@ -95,9 +95,9 @@ class GroupsModel(GroupsSeparation):
         # row r of node r // sides: directed, the arcs out of it then those into it; undirected, its edges
         sides = 2 if self.directed else 1
         keys = np.r_[2 * self.tails, 2 * self.heads + 1] if self.directed else np.r_[self.tails, self.heads]
-        both = np.r_[cols, cols]
-        at = both[np.lexsort((both, keys))].tolist()  # each row's columns ascending, rows in order
-        bounds = np.r_[0, np.cumsum(np.bincount(keys, minlength=sides * self.num_nodes))].tolist()
+        at, lengths = incident_columns(keys, np.r_[cols, cols], sides * self.num_nodes)
+        at = at.tolist()
+        bounds = np.r_[0, np.cumsum(lengths)].tolist()
         out = []
         for r in range(sides * self.num_nodes):
             v = r // sides
@@ -128,18 +128,10 @@ class GroupsModel(GroupsSeparation):
         x = np.zeros(self.num_cols)
         tour = list(route) if self.depot is None else [self.depot, *route]
         if len(tour) > 1:
-            a = np.asarray(tour, np.int64)
-            b = np.roll(a, -1)
-            if not self.directed:
-                a, b = np.minimum(a, b), np.maximum(a, b)
-            size = max(int(self.tails.max(initial=0)), int(self.heads.max(initial=0)), int(a.max())) + 1
-            keys = self.tails * size + self.heads
-            by_key = np.argsort(keys, kind="stable")  # a lookup by sorting, not a dict of every column
-            wanted = a * size + b
-            at = np.minimum(np.searchsorted(keys[by_key], wanted), max(len(keys) - 1, 0))
-            if len(keys) == 0 or np.any(keys[by_key[at]] != wanted):
+            cols = walk_columns(self.tails, self.heads, self.num_nodes, tour, self.directed)
+            if cols is None:
                 return None
-            np.add.at(x, by_key[at], 1)
+            np.add.at(x, cols, 1)
         for v in route:
             if v in self.y_col:
                 x[self.y_col[v]] += 1

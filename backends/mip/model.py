@@ -108,11 +108,11 @@ def build(inst: Instance, subtour: SubtourKind = "dfj") -> Formulation:
         return f
     cols = np.arange(m)
     if directed:  # rows out_0, in_0, out_1, in_1, ...: row 2v counts arcs leaving v, row 2v + 1 those entering
-        row_cols, row_len = _incident(np.concatenate([2 * t, 2 * h + 1]), np.concatenate([cols, cols]), 2 * nodes)
+        row_cols, row_len = incident_columns(np.concatenate([2 * t, 2 * h + 1]), np.concatenate([cols, cols]), 2 * nodes)
         f.add_rows([f"{side}_{label[v]}" for v in range(nodes) for side in ("out", "in")], row_len.tolist(),
                    row_cols.tolist(), [1.0] * len(row_cols), [1.0] * 2 * nodes, [1.0] * 2 * nodes)
     else:
-        at_cols, at_len = _incident(np.concatenate([t, h]), np.concatenate([cols, cols]), nodes)
+        at_cols, at_len = incident_columns(np.concatenate([t, h]), np.concatenate([cols, cols]), nodes)
         f.add_rows([f"degree_{label[v]}" for v in range(nodes)], at_len.tolist(), at_cols.tolist(),
                    [1.0] * len(at_cols), [2.0] * nodes, [2.0] * nodes)
     if subtour == "flow":
@@ -122,10 +122,28 @@ def build(inst: Instance, subtour: SubtourKind = "dfj") -> Formulation:
     return f
 
 
-def _incident(ends: np.ndarray, cols: np.ndarray, nodes: int) -> tuple[np.ndarray, np.ndarray]:
-    """The columns at each node (ascending, node by node) and how many each node has."""
+def incident_columns(ends: np.ndarray, cols: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """The columns of each row (``ends[k]`` is column ``cols[k]``'s row; ascending, row by row) and how
+    many each row has: degree rows in bulk (this model and the groups model)."""
     order = np.lexsort((cols, ends))
-    return cols[order], np.bincount(ends, minlength=nodes)
+    return cols[order], np.bincount(ends, minlength=rows)
+
+
+def walk_columns(tails: np.ndarray, heads: np.ndarray, size: int, walk: list[int],
+                 directed: bool) -> np.ndarray | None:
+    """The column of each move of the closed ``walk`` among the columns (tails, heads) of a graph of
+    ``size`` nodes (undirected columns have tail < head), or None when a move has no column."""
+    a = np.asarray(walk, np.int64)
+    b = np.roll(a, -1)
+    if not directed:
+        a, b = np.minimum(a, b), np.maximum(a, b)
+    keys = tails * size + heads
+    by_key = np.argsort(keys, kind="stable")  # a lookup by sorting, not a dict of every column
+    wanted = a * size + b
+    at = np.minimum(np.searchsorted(keys[by_key], wanted), max(len(keys) - 1, 0))
+    if len(keys) == 0 or np.any(keys[by_key[at]] != wanted):
+        return None
+    return by_key[at]
 
 
 def _add_flow(f: Formulation) -> None:
@@ -171,18 +189,11 @@ def route_values(f: Formulation, order: list[int]) -> np.ndarray | None:
     x = np.zeros(f.num_route)
     if inst.n <= 1:
         return x
-    walk = np.asarray(list(order) if inst.closed else [f.depot, *order], np.int64)
-    a, b = walk, np.roll(walk, -1)
-    if not f.directed:
-        a, b = np.minimum(a, b), np.maximum(a, b)
-    size = f.num_nodes
-    keys = f.route_tails * size + f.route_heads
-    by_key = np.argsort(keys, kind="stable")  # a lookup by sorting, not a dict of every column
-    wanted = a * size + b
-    at = np.minimum(np.searchsorted(keys[by_key], wanted), len(keys) - 1)
-    if len(keys) == 0 or np.any(keys[by_key[at]] != wanted):
+    walk = list(order) if inst.closed else [f.depot, *order]
+    cols = walk_columns(f.route_tails, f.route_heads, f.num_nodes, walk, f.directed)
+    if cols is None:
         return None
-    np.add.at(x, by_key[at], 1)
+    np.add.at(x, cols, 1)
     if np.any(x < np.asarray(f.col_lower[: f.num_route])) or np.any(x > np.asarray(f.col_upper[: f.num_route])):
         return None
     return x
