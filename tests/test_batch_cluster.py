@@ -128,8 +128,16 @@ def _default_ctrl_c() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def test_ctrl_c_on_a_local_cluster_keeps_the_finished_rows(tmp_path):
-    """Tests that Ctrl-C of a --workers 2 bench cancels the rest, exits 130, and keeps whole rows that --resume completes."""
+def _ignored_ctrl_c() -> None:
+    """In the child: SIGINT unblocked but ignored, as a non-interactive shell starts a background job."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("started_with", [_default_ctrl_c, _ignored_ctrl_c], ids=["default", "ignored"])
+def test_ctrl_c_on_a_local_cluster_keeps_the_finished_rows(tmp_path, started_with):
+    """Tests that Ctrl-C of a --workers 2 bench cancels the rest, exits 130, and keeps whole rows that
+    --resume completes — also when the bench started with SIGINT ignored, as the in-process batch does."""
     out, optima = tmp_path / "runs.csv", tmp_path / "optima.csv"
     optima.write_text("door106,1.0\n")
     # 12 runs of 1.5 s on 2 workers: about 9 s of work, so the Ctrl-C after 2 rows always lands mid-run
@@ -137,7 +145,7 @@ def test_ctrl_c_on_a_local_cluster_keeps_the_finished_rows(tmp_path):
             "--time-limit", "1.5", "--optima", str(optima), "--workers", "2", "--csv", str(out)]
     # Its own process group, Ctrl-C'd as a terminal does: every process of the group (workers too) gets SIGINT.
     proc = subprocess.Popen([*ROUTEC, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, preexec_fn=_default_ctrl_c)
+                            start_new_session=True, preexec_fn=started_with)
     deadline = time.monotonic() + 120
     while len(_rows(out)) < 2 and time.monotonic() < deadline:
         time.sleep(0.1)

@@ -89,3 +89,33 @@ def test_a_ctrl_c_between_batch_solves_stops_the_batch(started_with):
         if started_with == "SIGINT ignored":
             signal.signal(signal.SIGINT, previous)
     assert len(rows) == 2 and stopped.value.outcome.completed == 2
+
+
+def test_a_ctrl_c_while_a_row_is_verified_keeps_that_row_and_stops(monkeypatch):
+    """Tests that a SIGINT landing after a solve ran to its limit (while its answer is verified) keeps
+    that whole row and stops the batch before the next solve, instead of dropping a finished run."""
+    import numpy as np
+    from routec.compiler import solving
+    from routec.compiler.instance import Instance
+
+    from routec.batch.runner import BatchInterrupted, run_tasks
+    from routec.benchtable import plan_bench
+
+    verified = []
+    real_verify = solving.verify
+
+    def verify_then_ctrl_c(*args, **kwargs):
+        verified.append(1)
+        if len(verified) == 2:
+            _ctrl_c()
+        return real_verify(*args, **kwargs)
+
+    monkeypatch.setattr(solving, "verify", verify_then_ctrl_c)
+    ii, jj = np.nonzero(~np.eye(6, dtype=bool))
+    inst = Instance("tiny", tuple(f"v{k}" for k in range(6)), False, ii, jj, 1.0 + (ii * jj % 5))
+    plan = plan_bench([("tiny", inst)], ["exact"], runs=6, time_limit=5.0)
+    rows = []
+    with pytest.raises(BatchInterrupted) as stopped:
+        run_tasks(plan.tasks, plan.instances, lambda result: rows.append(result.row))
+    assert len(verified) == 2 and len(rows) == 2 and stopped.value.outcome.completed == 2
+    assert all(row["status"] == "optimal" for row in rows)

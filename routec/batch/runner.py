@@ -100,8 +100,9 @@ def _run_here(tasks: list[Task], instances: dict, on_result, progress: NullProgr
                     outcome.failures.append(Failure(task.key, task.describe(), f"{type(e).__name__}: {e}"))
                     progress.finished(task.describe(), failed=True)
                     continue
-                if result.interrupted or ctrl_c.signalled:  # that run did not run to its limit
+                if result.interrupted:  # that run did not run to its limit
                     raise KeyboardInterrupt
+                # A Ctrl-C after the solve (verifying, writing) leaves the row whole: kept, then stop.
                 _deliver(outcome, progress, task, result, on_result)
             if ctrl_c.signalled:
                 raise KeyboardInterrupt
@@ -170,6 +171,20 @@ def _workers_ignore_ctrl_c():
         signal.signal(signal.SIGINT, previous)
 
 
+@contextlib.contextmanager
+def _ctrl_c_raises():
+    """Ctrl-C raises KeyboardInterrupt in the result loop, also when this process started with SIGINT
+    ignored (a background job): the in-process batch stops on it then too (compiler/interrupt.py)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _run_on_dask(tasks: list[Task], instances: dict, on_result, progress: NullProgress,
                  workers: int, scheduler: str | None) -> Outcome:
     from routec.compiler.errors import BackendUnavailable
@@ -213,16 +228,17 @@ def _run_on_dask(tasks: list[Task], instances: dict, on_result, progress: NullPr
         del fut, shipped  # from here on only `pending` holds them: a delivered result is forgotten
         progress.start(len(tasks))
         progress.running(f"on {count} Dask worker{'s' if count != 1 else ''}")
-        for fut, results in pending:
-            chunk = by_key.pop(fut.key)
-            if fut.status == "finished":
-                for task, result in zip(chunk, results):
-                    _deliver(outcome, progress, task, result, on_result)
-            elif fut.status != "cancelled":
-                for task in chunk:
-                    outcome.failures.append(Failure(task.key, task.describe(), f"{type(results).__name__}: {results}"))
-                    progress.finished(task.describe(), failed=True)
-            del fut, results
+        with _ctrl_c_raises():
+            for fut, results in pending:
+                chunk = by_key.pop(fut.key)
+                if fut.status == "finished":
+                    for task, result in zip(chunk, results):
+                        _deliver(outcome, progress, task, result, on_result)
+                elif fut.status != "cancelled":
+                    for task in chunk:
+                        outcome.failures.append(Failure(task.key, task.describe(), f"{type(results).__name__}: {results}"))
+                        progress.finished(task.describe(), failed=True)
+                del fut, results
     except KeyboardInterrupt:
         client.cancel(list(pending.futures), force=True)
         raise BatchInterrupted(outcome) from None
