@@ -18,8 +18,17 @@ weight for every unlisted pair:
 
 Every answer is checked: a tour that uses a big-M pair is no route (``unknown``, with the reason),
 and the core verifies and costs the rest with the evaluator. Status is ``feasible`` at best: LKH
-proves nothing. ``TIME_LIMIT`` bounds LKH's search but not its preprocessing (the subgradient
-ascent), which at 5,000 nodes takes tens of seconds; Ctrl-C cannot stop the C code mid-run.
+proves nothing.
+
+Time. LKH's ``TIME_LIMIT`` bounds its search, not its preprocessing (reading the matrix, building
+candidate sets), which grows with the n² pairs. ``TOTAL_TIME_LIMIT`` would bound both, but LKH
+then runs no trial at all when preprocessing alone uses the limit (a 2,116-node walk at 3 s), so
+the search is given the rest of the limit less the preprocessing measured on this machine
+(``PREP_SECONDS_PER_PAIR``), and always at least one trial. Above ``ALPHA_MAX_NODES`` the
+candidate sets are POPMUSIC's instead of LKH's default alpha-nearness, whose subgradient ascent
+takes most of the preprocessing (5,000 complete nodes, one trial: 46.4 s with alpha, 19.5 s with
+POPMUSIC; and POPMUSIC's tour in 30 s cost the same as alpha's in 114 s, 5,054,861 against
+5,054,686). Ctrl-C cannot stop the C code mid-run.
 """
 
 from __future__ import annotations
@@ -40,6 +49,13 @@ from .search.graph import CycleView, cycle_view
 #: The largest arc cost after scaling, and the weight of a pair with no arc.
 SCALED_ARC_MAX = 10_000
 BIG_M = 1_000_000
+#: Above this many nodes LKH builds POPMUSIC candidate sets (no subgradient ascent; module docstring).
+ALPHA_MAX_NODES = 2000
+#: LKH's preprocessing per pair of nodes, alpha and POPMUSIC candidates (one trial at 2,000–5,000
+#: complete nodes: 1.6–1.9 µs and 0.8–1.1 µs a pair on the 2-core reference machine).
+PREP_SECONDS_PER_PAIR = {"alpha": 1.8e-6, "POPMUSIC": 1.0e-6}
+#: The search gets at least this share of the rest of the limit, however long preprocessing may be.
+MIN_SEARCH_SHARE = 0.1
 #: The licence, as ``routec backends`` and the README state it.
 LICENCE = "LKH-3 licence: academic and non-commercial use only; the elkai wrapper is MIT"
 
@@ -97,12 +113,11 @@ class LkhBackend(Backend):
         scale = SCALED_ARC_MAX / top if top > 0 else 1.0
         if view is not None:
             size = view.graph.size
+            weights = view.graph.weights(missing=np.inf)
+            listed = np.isfinite(weights)
             w = np.full((size, size), BIG_M, dtype=np.int32)
-            for a, nbrs in enumerate(view.graph.cost):
-                if nbrs:
-                    b = np.fromiter(nbrs.keys(), dtype=np.int64, count=len(nbrs))
-                    c = np.fromiter(nbrs.values(), dtype=np.float64, count=len(nbrs))
-                    w[a, b] = np.rint(c * scale).astype(np.int32)
+            w[listed] = np.rint(weights[listed] * scale).astype(np.int32)
+            del weights, listed
             kind = "TSP"
         else:
             size = instance.n
@@ -134,14 +149,21 @@ class LkhBackend(Backend):
                              info={"reason": "fewer than three nodes: the one possible route"})
         model = self.compile(instance, solver)
         seed = options.seed if options and options.seed is not None else 1
-        params = (f"PROBLEM_FILE = :stdin:\nRUNS = 1\nSEED = {seed}\n"
-                  f"TIME_LIMIT = {max(0.1, float(limit or 0) - (time.perf_counter() - t0)):.3f}\n")
+        text = model.problem_text()
+        candidates = "POPMUSIC" if model.size > ALPHA_MAX_NODES else "alpha"
+        rest = max(0.1, float(limit or 0) - (time.perf_counter() - t0))
+        search = max(MIN_SEARCH_SHARE * rest, rest - PREP_SECONDS_PER_PAIR[candidates] * model.size**2)
+        params = f"PROBLEM_FILE = :stdin:\nRUNS = 1\nSEED = {seed}\nTIME_LIMIT = {search:.3f}\n"
         if model.size < 8:  # LKH's default candidate set needs a few more nodes than it keeps
             params += f"MAX_CANDIDATES = {model.size - 1}\n"
-        raw = _elkai.solve_problem(params, model.problem_text())
+        if candidates == "POPMUSIC":
+            params += "CANDIDATE_SET_TYPE = POPMUSIC\n"
+        raw = _elkai.solve_problem(params, text)
+        del text
         tour = [int(v) - 1 for v in raw]
         info: dict[str, Any] = {"scale": model.scale, "model": model.kind, "licence": LICENCE,
-                                "lkh_seconds": round(time.perf_counter() - t0, 3)}
+                                "lkh_seconds": round(time.perf_counter() - t0, 3), "candidates": candidates,
+                                "search_limit": round(search, 3)}
         if sorted(tour) != list(range(model.size)):
             return RawResult(Status.UNKNOWN, info={**info, "reason": "LKH returned no tour"})
         if model.uses_missing(tour):

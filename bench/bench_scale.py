@@ -10,7 +10,7 @@ Instances (written to --workdir, default a temporary folder):
   a planted route known to exist);
 - 3-regular Hamiltonian-cycle graphs with a planted cycle (a random perfect matching added to a
   random cycle, written as TSPLIB ``.hcp``), and ../shared/data/hcp/alb1000.hcp when present;
-- complete random EUC_2D instances (TSPLIB's kind), opt-in: ``--only rand1000 rand2000 rand2500``;
+- complete random EUC_2D instances (TSPLIB's kind), opt-in: ``--only rand1000 rand2000 rand2500 rand3000 rand5000``;
 - ``--parts N``: every CAD part of examples/parts (and ../shared/data/meshes) meshed to about N
   viewpoints by ``routec mesh`` — a route where the mesher finds one, else a walk (``revisit
   allowed``: the search runs on the shortest-path closure) — with ``ortools`` over several seeds
@@ -72,6 +72,8 @@ CASES = (
     Case("rand1000", "euclid", 1000, ortools_seconds=10.0, default=False),
     Case("rand2000", "euclid", 2000, default=False),
     Case("rand2500", "euclid", 2500, default=False),
+    Case("rand3000", "euclid", 3000, default=False),
+    Case("rand5000", "euclid", 5000, default=False),
 )
 
 

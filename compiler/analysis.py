@@ -123,6 +123,10 @@ def _lists(n: int, tails: np.ndarray, heads: np.ndarray) -> list[list[int]]:
 def analyze(inst: Instance) -> Analysis:
     n = inst.n
     t, h = inst.tails, inst.heads
+    if inst.complete:  # every pair both ways: degrees n - 1, one strongly connected piece (a TSPLIB matrix)
+        outdeg = indeg = nb = np.full(n, n - 1)
+        comp = weak = [0] * n
+        return _analysis(inst, nb, comp, weak, _reasons(inst, outdeg, indeg, nb, comp, weak, None))
     outdeg = np.bincount(t, minlength=n)
     indeg = np.bincount(h, minlength=n)
     # distinct neighbours regardless of direction
@@ -144,7 +148,11 @@ def analyze(inst: Instance) -> Analysis:
             weak = [0] * n
         else:  # on the symmetric closure an SCC is a weak component
             weak = strongly_connected_components(n, _lists(n, both_t, both_h))
-    reasons = _reasons(inst, outdeg, indeg, nb, comp, weak, succ)
+    return _analysis(inst, nb, comp, weak, _reasons(inst, outdeg, indeg, nb, comp, weak, succ))
+
+
+def _analysis(inst: Instance, nb: np.ndarray, comp: list[int], weak: list[int], reasons: list[str]) -> Analysis:
+    n = inst.n
     return Analysis(
         nodes=n,
         arcs=inst.num_arcs,

@@ -148,9 +148,17 @@ class Instance:
         ptr, tails = self._pred
         return tails[ptr[j] : ptr[j + 1]]
 
+    @property
+    def complete(self) -> bool:
+        """Every ordered pair of distinct nodes is an arc (a complete matrix: TSPLIB, ``edges complete``)."""
+        return self.n >= 2 and self.num_arcs == self.n * (self.n - 1)  # arcs are distinct, never loops
+
     @cached_property
     def symmetric(self) -> bool:
         """Every arc has its reverse at the same cost (an undirected problem)."""
+        if self.complete:  # arcs sorted by (tail, head): arc (i, j) sits at i (n - 1) + j - [j > i]
+            t, h = self.tails, self.heads
+            return bool(np.array_equal(self.costs[h * (self.n - 1) + t - (t > h)], self.costs))
         # the reversed arcs, sorted (a radix sort of int64 keys): symmetric when they are the arcs again
         reversed_keys = self.heads * max(self.n, 1) + self.tails
         order = np.argsort(reversed_keys, kind="stable")

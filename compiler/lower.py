@@ -47,10 +47,11 @@ def lower(problem: Problem) -> Instance:
             raise InputError([Diagnostic(
                 f"the {problem.metric} distance of {problem.edges[k].source} -- {problem.edges[k].target} "
                 "is too large to represent; scale the coordinates down", problem.edges[k].span) for k in bad[:20]])
-        back = ~directed
-        tails = np.concatenate([src, dst[back]])
-        heads = np.concatenate([dst, src[back]])
-        costs = np.concatenate([cost, cost[back]])
+        arcs = _complete_arcs(n, src, dst, cost) if not directed.any() else None
+        if arcs is None:
+            back = ~directed
+            arcs = np.concatenate([src, dst[back]]), np.concatenate([dst, src[back]]), np.concatenate([cost, cost[back]])
+        tails, heads, costs = arcs
 
     groups = tuple(tuple(index[m] for m in g.members) for g in problem.groups)
     group_index = {g.name: members for g, members in zip(problem.groups, groups)}
@@ -99,3 +100,22 @@ def _edge_arrays(edges, index: dict[str, int]) -> tuple[np.ndarray, np.ndarray, 
     given = np.fromiter((np.nan if e.cost is None else e.cost for e in edges), np.float64, m)
     directed = np.fromiter((e.directed for e in edges), bool, m)
     return src, dst, given, directed
+
+
+def _complete_arcs(n: int, src: np.ndarray, dst: np.ndarray, cost: np.ndarray):
+    """Every pair's two arcs already sorted by (tail, head), when the undirected edges are each pair
+    once (a TSPLIB matrix), else None. Why: the instance then need not sort them — at 5,000 nodes
+    a 25 M-key sort, 5 s and 1 GB of temporaries."""
+    if n < 2 or len(src) != n * (n - 1) // 2:
+        return None
+    matrix = np.full((n, n), np.nan)
+    matrix[src, dst] = cost
+    matrix[dst, src] = cost
+    # the off-diagonal entries row by row: tails ascending, heads ascending within a tail
+    costs = matrix.reshape(-1)[1:].reshape(n - 1, n + 1)[:, :-1].reshape(-1)
+    if np.isnan(costs).any():  # a pair listed twice, so another missing: the instance reports it
+        return None
+    tails = np.repeat(np.arange(n, dtype=np.int64), n - 1)
+    heads = np.tile(np.arange(n - 1, dtype=np.int64), n)
+    heads += heads >= tails
+    return tails, heads, costs

@@ -84,3 +84,41 @@ def test_a_sparse_instance_through_the_core():
     sol = solve(inst, "lkh", time_limit=10)
     assert sol.status is Status.FEASIBLE
     assert same_cost(sol.cost, inst.cost(sol.order)) and inst.is_feasible(sol.order)
+
+
+def _ring(n: int) -> Instance:
+    ii = np.arange(n)
+    jj = (ii + 1) % n
+    return Instance("big-ring", tuple(f"v{k}" for k in range(n)), True,
+                    np.concatenate([ii, jj]), np.concatenate([jj, ii]), np.ones(2 * n))
+
+
+@pytest.mark.parametrize("n", [50, 2001])
+def test_lkh_searches_the_rest_of_the_limit_less_its_preprocessing(monkeypatch, n):
+    """Tests that LKH's search limit is the rest of the limit less its estimated preprocessing (at
+    least a tenth of it), and that it builds POPMUSIC candidate sets above 2,000 nodes."""
+    from elkai import _elkai
+    from routec.backends import lkh
+
+    seen = []
+
+    def solve_problem(params, text):
+        seen.append(params)
+        return list(range(1, n + 1))  # the ring's own tour
+
+    monkeypatch.setattr(_elkai, "solve_problem", solve_problem)
+    result = LkhBackend().solve(_ring(n), time_limit=5)
+    assert result.status is Status.FEASIBLE and result.order == list(range(n))
+    (params,) = seen
+    fields = dict(line.split(" = ") for line in params.strip().splitlines())
+    kind = "POPMUSIC" if n > lkh.ALPHA_MAX_NODES else "alpha"
+    assert (fields.get("CANDIDATE_SET_TYPE") == "POPMUSIC") == (kind == "POPMUSIC") and result.info["candidates"] == kind
+    assert "TOTAL_TIME_LIMIT" not in fields  # LKH would then run no trial when preprocessing uses the limit
+    prep = lkh.PREP_SECONDS_PER_PAIR[kind] * n * n
+    assert max(0.1 * 3, 3 - prep) <= float(fields["TIME_LIMIT"]) <= max(0.5, 5 - prep) + 1e-3  # rest: 5 s less < 2 s of compiling
+
+
+def test_popmusic_candidates_find_the_only_tour_of_a_large_sparse_ring():
+    """Tests a real LKH run above ALPHA_MAX_NODES (POPMUSIC candidate sets): a 2,001-node ring's one tour, verified."""
+    sol = solve(_ring(2001), "lkh", time_limit=30)
+    assert sol.status is Status.FEASIBLE and sol.cost == 2001 and sol.info["candidates"] == "POPMUSIC"

@@ -13,15 +13,59 @@ allowed first nodes and from the allowed last nodes. Both are turned into an und
   is the mirror image. Any other (F, L) pair (two different sets of several nodes) has no such
   undirected form, and ``cycle_view`` returns None so the caller uses its directed search.
 
-Memory is linear in the edges: per node a dict neighbour → cost. Nothing here is n².
+Memory is linear in the edges: per node a mapping neighbour → cost — a dict, or on a complete
+graph (a complete TSPLIB matrix, a walk's closure) a ``CompleteRow`` reading a row of the n × n
+matrix kept beside it for the vectorized reads (``candidates``, lower bounds). A dict costs ~90
+bytes an edge (2.3 GB at 5,000 complete nodes), the matrix 8.
 """
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 from routec.compiler.instance import Instance
+
+#: Complete graphs up to this many nodes hold their rows as lists of floats (chained LK ~10 % faster
+#: than through a memoryview of the matrix, measured at 1,500 nodes).
+LIST_ROWS_MAX = 2000
+
+
+class CompleteRow(Mapping):
+    """Node ``node``'s edges in a complete graph: every other node, costs read from a list.
+
+    It reads exactly as the dict ``{v: cost}`` of the sparse view (ascending keys, KeyError for the
+    node itself), at list speed: chained LK's inner loop reads ``cost[a][b]`` millions of times.
+    """
+
+    __slots__ = ("costs", "node")
+
+    def __init__(self, costs: list[float] | memoryview, node: int) -> None:
+        self.costs = costs
+        self.node = node
+
+    def __getitem__(self, v: int) -> float:
+        if v == self.node or v < 0:
+            raise KeyError(v)
+        try:
+            return self.costs[v]
+        except IndexError:
+            raise KeyError(v) from None
+
+    def __contains__(self, v: object) -> bool:
+        return isinstance(v, (int, np.integer)) and v != self.node and 0 <= v < len(self.costs)
+
+    def __iter__(self) -> Iterator[int]:
+        return itertools.chain(range(self.node), range(self.node + 1, len(self.costs)))
+
+    def __len__(self) -> int:
+        return len(self.costs) - 1
+
+    def values(self) -> list[float]:  # type: ignore[override]
+        row = self.costs if isinstance(self.costs, list) else self.costs.tolist()
+        return row[: self.node] + row[self.node + 1 :]
 
 
 @dataclass
@@ -32,6 +76,8 @@ class CycleGraph:
     cost: list[dict[int, float]]
     #: The neighbours a move tries from each node (``candidates``); None: every edge.
     lists: list[list[int]] | None = None
+    #: On a complete graph: the n × n costs (inf on the diagonal), which ``cost`` reads as rows.
+    matrix: np.ndarray | None = field(default=None, repr=False, compare=False)
     #: ``candidates(k)`` once built, per k: the first cycle and the search both ask for them.
     _picked: dict[int, CycleGraph] = field(default_factory=dict, repr=False, compare=False)
 
@@ -54,13 +100,41 @@ class CycleGraph:
         A hub joined to many nodes at cost 0 keeps them all in its list: each of them picks it first.
         """
         if k not in self._picked:
-            chosen: list[set[int]] = [set() for _ in range(self.size)]
-            for u, nbrs in enumerate(self.cost):
-                for v in _cheapest(nbrs, k):
-                    chosen[u].add(v)
-                    chosen[v].add(u)
-            self._picked[k] = CycleGraph(self.size, self.cost, [sorted(c) for c in chosen])
+            if self.matrix is not None:
+                lists = _matrix_candidates(self.matrix, k)
+            else:
+                chosen: list[set[int]] = [set() for _ in range(self.size)]
+                for u, nbrs in enumerate(self.cost):
+                    for v in _cheapest(nbrs, k):
+                        chosen[u].add(v)
+                        chosen[v].add(u)
+                lists = [sorted(c) for c in chosen]
+            self._picked[k] = CycleGraph(self.size, self.cost, lists, self.matrix)
         return self._picked[k]
+
+    def two_cheapest(self) -> list[tuple[float, float]]:
+        """Each node's two cheapest edge costs (fewer when it has fewer edges), ascending."""
+        if self.matrix is not None:  # complete, so at least three nodes (``_view``)
+            return [tuple(pair) for pair in np.sort(np.partition(self.matrix, 1, axis=1)[:, :2], axis=1).tolist()]
+        out = []
+        for nbrs in self.cost:
+            if len(nbrs) > 64:  # a dense graph's node: numpy's partition, not a sort of every edge
+                out.append(tuple(np.sort(np.partition(np.fromiter(nbrs.values(), np.float64, len(nbrs)), 1)[:2]).tolist()))
+            else:
+                out.append(tuple(sorted(nbrs.values())[:2]))
+        return out
+
+    def weights(self, missing: float) -> np.ndarray:
+        """The n × n cost matrix, ``missing`` where there is no edge (the diagonal too)."""
+        if self.matrix is not None:
+            w = self.matrix.copy()
+            np.fill_diagonal(w, missing)
+            return w
+        w = np.full((self.size, self.size), missing, dtype=np.float64)
+        for a, nbrs in enumerate(self.cost):
+            if nbrs:
+                w[a, np.fromiter(nbrs.keys(), np.int64, len(nbrs))] = np.fromiter(nbrs.values(), np.float64, len(nbrs))
+        return w
 
     def is_cycle(self, tour: list[int] | np.ndarray) -> bool:
         t = [int(v) for v in tour]
@@ -80,6 +154,30 @@ def _cheapest(nbrs: dict[int, float], k: int) -> list[int]:
     below = np.flatnonzero(values < kth)
     pick = np.concatenate([below, np.flatnonzero(values == kth)[: k - len(below)]])
     return keys[pick].tolist()
+
+
+def _matrix_candidates(matrix: np.ndarray, k: int, rows_at_once: int = 512) -> list[list[int]]:
+    """``candidates``' lists read from a complete graph's matrix: per row the ``k`` cheapest columns,
+    ties to the lower index (as ``_cheapest`` takes a row's keys in ascending order), both ends' picks."""
+    size = len(matrix)
+    k = min(k, size - 1)
+    tails, heads = [], []
+    for lo in range(0, size, rows_at_once):  # in blocks: the masks below are as large as the block
+        block = matrix[lo : lo + rows_at_once]
+        kth = np.partition(block, k - 1, axis=1)[:, k - 1 : k]
+        below = block < kth
+        tied = block == kth
+        room = k - below.sum(axis=1, keepdims=True)
+        pick = below | (tied & (np.cumsum(tied, axis=1) <= room))
+        r, c = np.nonzero(pick)
+        tails.append(r + lo)
+        heads.append(c)
+    t, h = np.concatenate(tails), np.concatenate(heads)
+    both_t, both_h = np.concatenate([t, h]), np.concatenate([h, t])
+    keys = np.unique(both_t * size + both_h)
+    bounds = np.searchsorted(keys // size, np.arange(size + 1)).tolist()
+    heads_sorted = (keys % size).tolist()
+    return [heads_sorted[bounds[v] : bounds[v + 1]] for v in range(size)]
 
 
 @dataclass
@@ -187,6 +285,12 @@ def _with_hubs(n, tails, heads, costs, firsts: dict[int, float], lasts: dict[int
 def _view(size, tails, heads, costs, extra, begin: int, node_of_hub=None) -> CycleView:
     node_of_hub = node_of_hub or {}
     total = max([size] + [max(a, b) + 1 for a, b, _ in extra])
+    node_of = list(range(total))
+    for g, v in node_of_hub.items():
+        node_of[g] = -1 if v is None else v
+    matrix = _complete_matrix(total, tails, heads, costs, extra)
+    if matrix is not None:
+        return CycleView(CycleGraph(total, _rows(matrix), matrix=matrix), node_of, begin)
     # Every caller's arcs come in mirrored pairs at one cost, so a node's edges are its out-arcs:
     # one dict per node straight from the arcs sorted by tail (heads ascending, as a loop would insert).
     if len(tails) > 1 and np.any(tails[1:] < tails[:-1]):
@@ -199,7 +303,27 @@ def _view(size, tails, heads, costs, extra, begin: int, node_of_hub=None) -> Cyc
     for a, b, c in extra:
         cost[a][b] = c
         cost[b][a] = c
-    node_of = list(range(total))
-    for g, v in node_of_hub.items():
-        node_of[g] = -1 if v is None else v
     return CycleView(CycleGraph(total, cost), node_of, begin)
+
+
+def _complete_matrix(total, tails, heads, costs, extra) -> np.ndarray | None:
+    """The graph's n × n costs (inf on the diagonal) when it is complete, else None.
+
+    Only when any added (hub) edges meet the last node: each row's keys in ascending order are then
+    the order ``_view``'s dicts would hold them in, so every tie is broken as on the dict rows.
+    """
+    if total < 3 or len(tails) + 2 * len(extra) != total * (total - 1) or any(total - 1 not in (a, b) for a, b, _ in extra):
+        return None
+    matrix = np.full((total, total), np.inf)
+    matrix[tails, heads] = costs
+    for a, b, c in extra:
+        matrix[a, b] = matrix[b, a] = c
+    return matrix if np.isfinite(matrix).sum() == total * (total - 1) else None
+
+
+def _rows(matrix: np.ndarray) -> list[CompleteRow]:
+    """The complete graph's rows: lists of floats up to ``LIST_ROWS_MAX`` nodes, else views of the
+    matrix (a float object per edge would be 25 M of them, 600 MB, at 5,000 nodes)."""
+    if len(matrix) <= LIST_ROWS_MAX:
+        return [CompleteRow(matrix[u].tolist(), u) for u in range(len(matrix))]
+    return [CompleteRow(memoryview(matrix[u]), u) for u in range(len(matrix))]

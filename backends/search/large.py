@@ -28,8 +28,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .graph import CycleGraph, CycleView, cycle_view
 from .greedy import greedy_cycle
 from .lk import chained_lk
@@ -74,11 +72,7 @@ class LargeSearch:
 def lower_bound(graph: CycleGraph) -> float:
     """Σ over nodes of half its two cheapest edges: no Hamiltonian cycle costs less."""
     total = 0.0
-    for nbrs in graph.cost:
-        if len(nbrs) > 64:  # a dense graph's node: numpy's partition, not a sort of every edge
-            two = np.partition(np.fromiter(nbrs.values(), np.float64, len(nbrs)), 1)[:2].tolist()
-        else:
-            two = sorted(nbrs.values())[:2]
+    for two in graph.two_cheapest():
         total += sum(two) / 2.0
     return total
 

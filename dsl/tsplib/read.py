@@ -15,14 +15,16 @@ from pathlib import Path
 
 import numpy as np
 from routec.compiler.edge_table import EdgeTable
+from routec.compiler.instance import DENSE_NODE_LIMIT
 from routec.compiler.ir import Node, Problem, Span
 
 from .dist import DISTANCES, EXPLICIT_FORMATS, distance_matrix, layout, weight_count
 from .scan import NUMBER_RE, Diagnostics, Field, Section, decode, scan, tokens, whole_number
 
-#: Nodes of a symmetric instance (TSP, GTSP) at most: every pair is an edge (3.1 M at 2,500), held
-#: as arrays (compiler/edge_table.py). Beyond this an implicit metric is needed, not an edge list.
-MAX_NODES = 2500
+#: Nodes of a symmetric instance (TSP, GTSP) at most: every pair is an edge (12.5 M at 5,000), held
+#: as arrays (compiler/edge_table.py) and read by the search as one matrix (backends/search/graph.py);
+#: Instance.dense_costs' limit too. Beyond this an implicit metric is needed, not an edge list.
+MAX_NODES = DENSE_NODE_LIMIT
 #: Nodes of a directed one (ATSP, AGTSP, SOP) at most: its matrix lists n² arcs, twice the pairs.
 MAX_DIRECTED_NODES = 1000
 
