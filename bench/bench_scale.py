@@ -138,8 +138,10 @@ def solve(path: Path, backend: str, seconds: float, seed: int | None = None) -> 
     peak = _peak_of_last_child()
     try:
         answer = json.loads(out)
-    except json.JSONDecodeError:
-        answer = {"status": f"error (exit {proc.returncode}): {err.strip().splitlines()[-1:] or ''}"}
+    except json.JSONDecodeError:  # no answer: a refusal (exit 3: a size or a missing package) or an error
+        last = (err.strip().splitlines() or [""])[-1].removeprefix("routec: ")
+        kind = "refused" if proc.returncode == 3 else "error"
+        answer = {"status": f"{kind} (exit {proc.returncode}): {last}"}
     answer["wall_s"] = wall
     answer["peak_mib"] = peak
     answer["cpu_s"] = _cpu_of_children()

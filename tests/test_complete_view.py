@@ -47,12 +47,17 @@ def _dict_view(inst: Instance):
 
 
 @settings(deadline=None)
-@given(n=st.integers(3, 40), seed=st.integers(0, 10_000), whole=st.booleans(), route=ROUTES)
-def test_the_matrix_view_reads_and_searches_as_the_dict_view(n, seed, whole, route):
-    """Tests that a complete instance's matrix-backed view has the dict view's rows (keys, order,
-    costs), candidate lists, lower bound, weights, greedy tour and LK local optimum."""
+@given(n=st.integers(3, 40), seed=st.integers(0, 10_000), whole=st.booleans(), route=ROUTES,
+       rows=st.sampled_from(["lists", "memoryviews"]))
+def test_the_matrix_view_reads_and_searches_as_the_dict_view(n, seed, whole, route, rows):
+    """Tests that a complete instance's matrix-backed view (its rows lists of floats, or memoryviews
+    of the matrix as above LIST_ROWS_MAX) has the dict view's rows (keys, order, costs), candidate
+    lists, lower bound, weights, greedy tour and LK local optimum."""
     inst = _instance(n, seed, whole, route)
-    fast, slow = cycle_view(inst), _dict_view(inst)
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(graph_module, "LIST_ROWS_MAX", 0 if rows == "memoryviews" else graph_module.LIST_ROWS_MAX)
+        fast = cycle_view(inst)
+    slow = _dict_view(inst)
     assert (fast is None) == (slow is None)
     if fast is None:
         return
