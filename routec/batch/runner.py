@@ -155,30 +155,20 @@ def _same(value):
 
 
 @contextlib.contextmanager
-def _workers_ignore_ctrl_c():
-    """Start worker processes with SIGINT ignored (inherited; Python then installs no handler of its own).
+def _sigint_as(handler):
+    """SIGINT handled by ``handler`` inside the block (main thread only: signals reach no other).
 
-    A terminal's Ctrl-C reaches the whole process group; this process alone should act on it
-    (cancel, keep the rows, close the cluster) instead of every worker dying with a traceback.
+    Two uses. ``SIG_IGN`` while worker processes start: they inherit it (Python then installs no
+    handler of its own), so a terminal's Ctrl-C, which reaches the whole process group, is acted on
+    by this process alone (cancel, keep the rows, close the cluster) instead of every worker dying
+    with a traceback. ``default_int_handler`` in the result loop: Ctrl-C raises KeyboardInterrupt
+    there also when this process started with SIGINT ignored (a background job), as the in-process
+    batch stops on it then too (compiler/interrupt.py).
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-@contextlib.contextmanager
-def _ctrl_c_raises():
-    """Ctrl-C raises KeyboardInterrupt in the result loop, also when this process started with SIGINT
-    ignored (a background job): the in-process batch stops on it then too (compiler/interrupt.py)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    previous = signal.signal(signal.SIGINT, handler)
     try:
         yield
     finally:
@@ -204,7 +194,7 @@ def _run_on_dask(tasks: list[Task], instances: dict, on_result, progress: NullPr
     else:
         # No dashboard; the scheduler's small HTTP server (health, metrics) on a free loopback port,
         # so that two batches at once do not fight over 8787.
-        with _workers_ignore_ctrl_c():
+        with _sigint_as(signal.SIG_IGN):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=None, silence_logs=logging.ERROR,
                                    scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
@@ -228,7 +218,7 @@ def _run_on_dask(tasks: list[Task], instances: dict, on_result, progress: NullPr
         del fut, shipped  # from here on only `pending` holds them: a delivered result is forgotten
         progress.start(len(tasks))
         progress.running(f"on {count} Dask worker{'s' if count != 1 else ''}")
-        with _ctrl_c_raises():
+        with _sigint_as(signal.default_int_handler):
             for fut, results in pending:
                 chunk = by_key.pop(fut.key)
                 if fut.status == "finished":
