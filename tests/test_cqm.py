@@ -306,3 +306,22 @@ def test_cqm_anneal_same_seed_gives_the_same_answer():
     assert runs[0].order == runs[1].order and runs[0].info["routes"] == runs[1].info["routes"]
     assert runs[0].info["lagrange_multiplier"] == 40.0 and runs[0].info["reads"] == 30
     assert CqmBackend().unsupported_options("leap", options) == {"seed", "reads", "sweeps", "penalty"}
+
+
+def test_models_too_large_to_build_are_refused_before_building(monkeypatch):
+    """Tests that a CQM whose objective exceeds the quadratic-term limit is refused by every solver
+    (and by compile, with the reason), and that cqm:anneal also refuses when the BQM it anneals
+    (cqm_to_bqm's one-hot penalties) would exceed it, while the leap model is still built."""
+    from routec.backends.dimod import bqm as bqm_module
+    from routec.compiler.errors import RoutecError
+
+    inst = make(5, True, [(i, (i + 1) % 5) for i in range(5)])
+    monkeypatch.setattr(bqm_module, "MAX_QUADRATIC_TERMS", cqm_module.objective_terms(inst) - 1)
+    for solver in ("exact", "anneal", "leap"):
+        assert "CQM objective" in CqmBackend().refusal(inst, solver)
+    with pytest.raises(RoutecError, match="quadratic terms"):
+        compile_cqm(inst)
+    monkeypatch.setattr(bqm_module, "MAX_QUADRATIC_TERMS", bqm_module.estimated_quadratic_terms(inst) - 1)
+    assert cqm_module.objective_terms(inst) <= bqm_module.MAX_QUADRATIC_TERMS
+    assert "cqm_to_bqm" in CqmBackend().refusal(inst, "anneal")
+    assert cqm_module.size_refusal(inst, "leap") is None and compile_cqm(inst)[0].num_variables() > 0

@@ -296,3 +296,27 @@ def _paper(name: str) -> Instance:
     import routec
 
     return handed(routec.lower(routec.load(str(EXAMPLES / "paper" / f"{name}.route"))), "ortools")
+
+
+@pytest.mark.parametrize("route", ["closed", "open", "open from v3 to v7"])
+def test_a_complete_directed_matrix_starts_from_its_nearest_neighbour_route(route):
+    """Tests that a complete directed instance's first route is the nearest-neighbour order (a route
+    by construction; the look-ahead DFS found none on a 1,000-node matrix in 20 s), ends respected."""
+    import numpy as np
+    from routec.backends.ortools.backend import nearest_neighbour_route
+    from routec.compiler.instance import Instance
+    from routec.compiler.solving import solve
+
+    n = 30
+    rng = np.random.default_rng(7)
+    ii, jj = np.nonzero(~np.eye(n, dtype=bool))
+    start, end = (3, 7) if route.startswith("open from") else (None, None)
+    inst = Instance("ra", tuple(f"v{k}" for k in range(n)), route == "closed", ii, jj,
+                    rng.integers(1, 100, len(ii)).astype(float), start=start, end=end)
+    assert inst.complete and not inst.symmetric
+    order = nearest_neighbour_route(inst)
+    assert inst.is_feasible(order) and sorted(order) == list(range(n))
+    if start is not None:
+        assert order[0] == start and order[-1] == end
+    sol = solve(inst, "ortools", time_limit=2)
+    assert sol.status.value == "feasible" and inst.is_feasible(sol.order)

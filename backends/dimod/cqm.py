@@ -25,11 +25,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 from routec.compiler.backend import Backend, Evaluation
-from routec.compiler.errors import BackendUnavailable
+from routec.compiler.errors import BackendUnavailable, RoutecError
 from routec.compiler.instance import Feature, Instance
 from routec.compiler.options import SolveOptions
 from routec.compiler.solution import RawResult, Status
 
+from . import bqm as bqm_module
 from .annealing import AnnealSettings, anneal, annealing_info, remaining
 from .position_encoding import PositionEncoding, enumeration_refusal, penalty_strength, write_dimod_file
 from .precedence import add_rule_constraints
@@ -42,10 +43,35 @@ SAMPLERS = (("dimod", "dimod"), ("dwave.samplers", "dwave-samplers"))
 SYSTEM = (("dimod", "dimod"), ("dwave.system", "dwave-system"))
 
 
+def objective_terms(inst: Instance) -> int:
+    """The CQM objective's quadratic terms at most (every arc at every step), known before building it."""
+    return inst.num_arcs * (inst.n if inst.closed else max(inst.n - 1, 0))
+
+
+def size_refusal(inst: Instance, solver: str) -> str | None:
+    """Why the model is too large to build here, or None. The objective is refused above the BQM's
+    limit (``MAX_QUADRATIC_TERMS``); ``anneal`` also anneals ``cqm_to_bqm``'s BQM, whose one-hot
+    penalties are the BQM backend's own size. Why: a complete 3,000-node instance's objective would
+    need 27 G terms (a MemoryError after 25 s), and cqm:anneal on a 1,000-node panel ran for minutes
+    past a 10 s limit."""
+    limit = bqm_module.MAX_QUADRATIC_TERMS
+    if objective_terms(inst) > limit:
+        return (f"the CQM objective of {inst.n} nodes and {inst.num_arcs:,} arcs has up to "
+                f"{objective_terms(inst):,} quadratic terms (at most {limit:,}); use --backend ortools or mip")
+    if solver == "anneal" and bqm_module.estimated_quadratic_terms(inst) > limit:
+        return (f"the BQM that cqm:anneal anneals (dimod.cqm_to_bqm) would have up to "
+                f"{bqm_module.estimated_quadratic_terms(inst):,} quadratic terms (at most {limit:,}); "
+                "use --backend ortools or mip")
+    return None
+
+
 def compile_cqm(inst: Instance):
     """(the CQM, its encoding). Built in bulk: the objective from numpy vectors, each constraint from one iterable."""
     import dimod
 
+    why = size_refusal(inst, "leap")
+    if why:
+        raise RoutecError(why)
     enc = PositionEncoding.of(inst)
     labels = enc.labels()
     cqm = dimod.ConstrainedQuadraticModel()
@@ -189,7 +215,7 @@ class CqmBackend(Backend):
         reason = super().refusal(instance, solver)
         if reason is None and solver == "exact":
             reason = enumeration_refusal("cqm:exact", instance, EXACT_MAX_VARIABLES)
-        return reason
+        return reason or size_refusal(instance, solver)
 
     def compile(self, instance: Instance, solver: str = "exact"):
         return compile_cqm(instance)[0]

@@ -44,17 +44,18 @@ from __future__ import annotations
 import time
 from typing import Any, ClassVar
 
+import numpy as np
 from routec.compiler.atomic import write_text
 from routec.compiler.backend import Backend, Evaluation
 from routec.compiler.errors import VerificationError
 from routec.compiler.instance import Feature, Instance
 from routec.compiler.solution import RawResult, Status
 
+from ..search.paths import find_route
 from .first import circuit_route
 from .lns import CircuitLns
 from .model import OrtoolsModel, build_model, scaled_costs
 from .precedence import add_precedence, solve_with_rules
-from ..search.paths import find_route
 from .scale import large_view, solve_large
 
 #: Seconds of search when the caller gives no time limit.
@@ -312,12 +313,41 @@ def first_route(instance: Instance, t0: float, limit: float, seed: int = 0) -> t
     """(a feasible order or None, which method found it, whether no route provably exists)."""
     from routec.compiler.interrupt import stop_requested
 
+    if instance.complete:  # every arc exists (a TSPLIB matrix): the nearest-neighbour order is a route
+        order = nearest_neighbour_route(instance)
+        if instance.is_feasible(order):
+            return order, "nearest neighbour (complete graph)", False
     dfs = find_route(instance, deadline=t0 + DFS_SHARE * limit, seed=seed, stop=stop_requested)
     if dfs.order is not None or dfs.proven_none:
         return dfs.order, "depth-first search", dfs.proven_none
     budget = t0 + FIRST_ROUTE_SHARE * limit - time.perf_counter()  # no route: nothing else to do
     order, proven_none = circuit_route(instance, budget, seed=seed)
     return order, "CP-SAT circuit", proven_none
+
+
+def nearest_neighbour_route(instance: Instance) -> list[int]:
+    """From the first node, always the cheapest unvisited one; an open route's fixed end last.
+
+    Why: on a complete directed 1,000-node matrix the look-ahead DFS and CP-SAT's circuit over its
+    999,000 arcs found no route in 20 s, though every order is one.
+    """
+    n = instance.n
+    costs = instance.dense_costs()
+    first = instance.first_candidates()[0]
+    last = instance.end if not instance.closed and instance.end not in (None, first) else None
+    taken = np.zeros(n, bool)
+    taken[first] = True
+    if last is not None:
+        taken[last] = True
+    order = [first]
+    for _ in range(n - int(taken.sum())):
+        row = np.where(taken, np.inf, costs[order[-1]])
+        nxt = int(np.argmin(row))
+        taken[nxt] = True
+        order.append(nxt)
+    if last is not None:
+        order.append(last)
+    return order
 
 
 def search_parameters(time_limit: float) -> Any:
