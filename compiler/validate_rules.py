@@ -175,12 +175,13 @@ def _check_table(table: EdgeTable, span: Span | None, ctx: Context) -> Iterator[
         e = table[k]
         yield Diagnostic(f"cost of {e.source} {op} {e.target} must be a finite number >= 0, got {e.cost}", span)
     n = max(len(table.names), 1)
-    keys = table.sources * n + table.targets
     if not table.directed:
         lo, hi = np.minimum(table.sources, table.targets), np.maximum(table.sources, table.targets)
         pairs = lo * n + hi
         if len(pairs) < 2 or (np.all(lo < hi) and np.all(pairs[1:] > pairs[:-1])):
             return  # each pair once, already in order (a TSPLIB matrix): no sort of both directions needed
+    keys = table.sources * n + table.targets
+    if not table.directed:
         keys = np.concatenate([keys, table.targets * n + table.sources])
     keys = np.sort(keys)
     for key in keys[1:][keys[1:] == keys[:-1]][:5]:

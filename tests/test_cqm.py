@@ -324,4 +324,4 @@ def test_models_too_large_to_build_are_refused_before_building(monkeypatch):
     monkeypatch.setattr(bqm_module, "MAX_QUADRATIC_TERMS", bqm_module.estimated_quadratic_terms(inst) - 1)
     assert cqm_module.objective_terms(inst) <= bqm_module.MAX_QUADRATIC_TERMS
     assert "cqm_to_bqm" in CqmBackend().refusal(inst, "anneal")
-    assert cqm_module.size_refusal(inst, "leap") is None and compile_cqm(inst)[0].num_variables() > 0
+    assert cqm_module.size_refusal(inst) is None and compile_cqm(inst)[0].num_variables() > 0

@@ -48,20 +48,21 @@ def objective_terms(inst: Instance) -> int:
     return inst.num_arcs * (inst.n if inst.closed else max(inst.n - 1, 0))
 
 
-def size_refusal(inst: Instance, solver: str) -> str | None:
+def size_refusal(inst: Instance, anneal: bool = False) -> str | None:
     """Why the model is too large to build here, or None. The objective is refused above the BQM's
     limit (``MAX_QUADRATIC_TERMS``); ``anneal`` also anneals ``cqm_to_bqm``'s BQM, whose one-hot
     penalties are the BQM backend's own size. Why: a complete 3,000-node instance's objective would
     need 27 G terms (a MemoryError after 25 s), and cqm:anneal on a 1,000-node panel ran for minutes
     past a 10 s limit."""
     limit = bqm_module.MAX_QUADRATIC_TERMS
-    if objective_terms(inst) > limit:
+    terms = objective_terms(inst)
+    if terms > limit:
         return (f"the CQM objective of {inst.n} nodes and {inst.num_arcs:,} arcs has up to "
-                f"{objective_terms(inst):,} quadratic terms (at most {limit:,}); use --backend ortools or mip")
-    if solver == "anneal" and bqm_module.estimated_quadratic_terms(inst) > limit:
-        return (f"the BQM that cqm:anneal anneals (dimod.cqm_to_bqm) would have up to "
-                f"{bqm_module.estimated_quadratic_terms(inst):,} quadratic terms (at most {limit:,}); "
-                "use --backend ortools or mip")
+                f"{terms:,} quadratic terms (at most {limit:,}); use --backend ortools or mip")
+    bqm_terms = bqm_module.estimated_quadratic_terms(inst) if anneal else 0
+    if bqm_terms > limit:
+        return (f"the BQM that cqm:anneal anneals (dimod.cqm_to_bqm) would have up to {bqm_terms:,} "
+                f"quadratic terms (at most {limit:,}); use --backend ortools or mip")
     return None
 
 
@@ -69,7 +70,7 @@ def compile_cqm(inst: Instance):
     """(the CQM, its encoding). Built in bulk: the objective from numpy vectors, each constraint from one iterable."""
     import dimod
 
-    why = size_refusal(inst, "leap")
+    why = size_refusal(inst)
     if why:
         raise RoutecError(why)
     enc = PositionEncoding.of(inst)
@@ -215,7 +216,7 @@ class CqmBackend(Backend):
         reason = super().refusal(instance, solver)
         if reason is None and solver == "exact":
             reason = enumeration_refusal("cqm:exact", instance, EXACT_MAX_VARIABLES)
-        return reason or size_refusal(instance, solver)
+        return reason or size_refusal(instance, anneal=solver == "anneal")
 
     def compile(self, instance: Instance, solver: str = "exact"):
         return compile_cqm(instance)[0]
