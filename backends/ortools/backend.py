@@ -56,6 +56,7 @@ from .first import circuit_route
 from .lns import CircuitLns
 from .model import OrtoolsModel, build_model, scaled_costs
 from .precedence import add_precedence, solve_with_rules
+from .directed import dense_directed_costs, solve_directed
 from .scale import large_view, solve_large
 
 #: Seconds of search when the caller gives no time limit.
@@ -208,6 +209,9 @@ class OrtoolsBackend(Backend):
         if view is not None:  # 400+ undirected nodes: construction, 2-opt/Or-opt, CP-SAT windows (scale.py)
             # the view (0.3 s on a complete 1,000-node instance) counts against the limit
             return solve_large(self, instance, view, max(0.0, deadline - time.perf_counter()), warm_start, seed)
+        dense = dense_directed_costs(instance)
+        if dense is not None:  # a complete directed matrix of 48+ nodes: the directed search (directed.py)
+            return solve_directed(self, instance, dense, max(0.0, deadline - time.perf_counter()), warm_start, seed)
         model = self.compile(instance, solver, limit)
         info: dict[str, Any] = {"scale": model.scale}
         initial, how = None, None

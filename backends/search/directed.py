@@ -1,0 +1,308 @@
+"""The large search for directed dense instances: a patched assignment, then chained Or-3opt.
+
+Why: on a complete directed matrix the routing model's guided local search barely moves — measured
+at 400 nodes in 10 s (bench/RESULTS.md): 3.6× LKH-3's cost on uniform random costs, 1.25× on
+stacker-crane-like costs, 1.11× on near-metric ones — and the undirected search (graph.py, lk.py)
+does not apply: its 2-opt flips reverse a piece of the tour, which changes a directed route's cost.
+Here every move keeps the direction of travel:
+
+- **the first tour** is the optimal assignment (each node's successor; scipy's
+  ``linear_sum_assignment``), its cycles joined by Karp's patching — repeatedly the cheapest swap of
+  two successors between the largest cycle and any other. On uniform random costs that start is
+  within ~5 % of LKH-3 (the assignment bound is tight there), on near-metric costs ~17 % above;
+- **the local search** is Or-3opt, the sequential 3-opt move that keeps every segment's direction:
+  remove (a, a⁺), (b, b⁺), (c, c⁺) in tour order, add (a, b⁺), (b, c⁺), (c, a⁺) — the segment
+  a⁺ … b moves between c and c⁺ (Or-opt when it is short). Moves are found from candidate lists
+  (each node's ``k`` cheapest out-arcs) with LK's gain criterion: every partial sum positive, which
+  some rotation of any improving move satisfies, so starting from every a misses none. Don't-look
+  bits: a queue of nodes whose arcs changed;
+- **kicks**: three short consecutive segments S₁ S₂ S₃ re-linked as S₃ S₂ S₁ (a double bridge: four
+  arcs change, so one Or-3opt move cannot undo it), then local search from the kick's ends; kept
+  when no worse, else the tour before it is restored.
+
+A move exchanges two adjacent blocks of the cyclic tour; of the three equivalent exchanges the one
+that is contiguous in the tour list and shortest is written, so a move costs O(moved nodes).
+Arcs that do not exist (an open route's closing arcs through the dummy, a sparse instance's gaps)
+cost ``missing``, more than every tour without them, so the search drops them first and never
+adds one back.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Out-arcs per node the moves try (the cheapest ones).
+CANDIDATES = 8
+#: Each of a kick's three segments is 1 to this many tour positions long.
+KICK_SPAN = 30
+
+
+@dataclass
+class DirectedResult:
+    tour: list[int]
+    cost: float
+    kicks: int
+    kept: int
+
+
+def missing_cost(costs: np.ndarray) -> float:
+    """A cost for absent arcs above every tour of present ones: n × the dearest present arc, plus one."""
+    finite = costs[np.isfinite(costs)]
+    return float(len(costs) * (finite.max() if finite.size else 0.0) + 1.0)
+
+
+def patched_assignment(costs: np.ndarray) -> list[int]:
+    """One cycle through every node: the optimal assignment's cycles patched together (module docstring).
+
+    ``costs`` is n × n with every absent arc (the diagonal too) at a large finite cost.
+    """
+    n = len(costs)
+    if n <= 2:
+        return list(range(n))
+    from scipy.optimize import linear_sum_assignment
+
+    _, succ = linear_sum_assignment(costs)
+    succ = succ.astype(np.int64)
+    cycles = _cycles(succ)
+    while len(cycles) > 1:
+        cycles.sort(key=len)
+        big = cycles.pop()
+        rest = np.concatenate(cycles)
+        # swapping the successors of a (in big) and b (elsewhere) joins their two cycles
+        delta = (costs[big[:, None], succ[rest][None, :]] + costs[rest[None, :], succ[big][:, None]]
+                 - costs[big, succ[big]][:, None] - costs[rest, succ[rest]][None, :])
+        i, j = np.unravel_index(int(np.argmin(delta)), delta.shape)
+        a, b = int(big[i]), int(rest[j])
+        succ[a], succ[b] = succ[b], succ[a]
+        cycles = _cycles(succ)
+    tour = [0]
+    for _ in range(n - 1):
+        tour.append(int(succ[tour[-1]]))
+    return tour
+
+
+def _cycles(succ: np.ndarray) -> list[np.ndarray]:
+    seen = np.zeros(len(succ), bool)
+    out = []
+    for s in range(len(succ)):
+        if seen[s]:
+            continue
+        cycle, v = [], s
+        while not seen[v]:
+            seen[v] = True
+            cycle.append(v)
+            v = int(succ[v])
+        out.append(np.array(cycle, dtype=np.int64))
+    return out
+
+
+class Or3opt:
+    """A directed Hamiltonian cycle over ``costs`` (a list of rows), improved in place."""
+
+    def __init__(self, costs: list[list[float]], tour: list[int], candidates: list[list[int]]) -> None:
+        self.n = len(tour)
+        self.c = costs
+        self.cand = candidates
+        self.t = [int(v) for v in tour]
+        self.pos = [0] * self.n
+        for i, v in enumerate(self.t):
+            self.pos[v] = i
+        self.length = self.tour_cost()
+        self.eps = 1e-9 * max(1.0, self.length / max(self.n, 1))
+
+    def tour_cost(self) -> float:
+        t, c = self.t, self.c
+        return float(sum(c[a][b] for a, b in zip(t, t[1:] + t[:1])))
+
+    def succ(self, v: int) -> int:
+        i = self.pos[v] + 1
+        return self.t[i if i < self.n else 0]
+
+    def optimise(self, queue: list[int] | None = None, deadline: float = float("inf"),
+                 stop: Callable[[], bool] | None = None) -> bool:
+        """Or-3opt moves until none improves from a queued node; False when cut short.
+
+        With no queue every node is tried, and again after any move, until a whole sweep finds none:
+        a move elsewhere can put three untouched arcs into the order a move needs, which the queue of
+        changed nodes alone would not revisit.
+        """
+        sweep = queue is None
+        todo = deque(range(self.n) if queue is None else queue)
+        queued = [False] * self.n
+        for v in todo:
+            queued[v] = True
+        steps, moved = 0, False
+        while todo:
+            steps += 1
+            if steps % 64 == 0 and (time.perf_counter() > deadline or (stop is not None and stop())):
+                return False
+            a = todo.popleft()
+            queued[a] = False
+            touched = self._improve_from(a)
+            if touched:
+                moved = True
+                for v in touched:
+                    if not queued[v]:
+                        queued[v] = True
+                        todo.append(v)
+            if not todo and sweep and moved:
+                todo.extend(range(self.n))
+                queued = [True] * self.n
+                moved = False
+        return True
+
+    def _improve_from(self, a: int) -> tuple[int, ...] | None:
+        """Apply the best improving Or-3opt move whose first removed arc is (a, a⁺); its six ends."""
+        n, c, pos, t = self.n, self.c, self.pos, self.t
+        if n < 3:
+            return None
+        pa = pos[a]
+        a1 = t[pa + 1 if pa + 1 < n else 0]
+        ca = c[a]
+        g0 = ca[a1]
+        best, move = self.eps, None
+        for b1 in self.cand[a]:
+            g1 = g0 - ca[b1]
+            if g1 <= 0:
+                break  # candidates ascend by cost: no later one gains either
+            if b1 == a1:
+                continue
+            rb = pos[b1] - pa
+            if rb < 0:
+                rb += n
+            b = t[pos[b1] - 1]  # b⁺'s predecessor (index -1 is the last)
+            cb = c[b]
+            g1b = g1 + cb[b1]
+            for c1 in self.cand[b]:
+                g2 = g1b - cb[c1]
+                if g2 <= 0:
+                    break
+                rc1 = pos[c1] - pa
+                if rc1 < 0:
+                    rc1 += n
+                # c⁺ must lie after b⁺, up to a itself (c = a's predecessor): rb < rc1 <= n
+                if rc1 == 0:
+                    rc1 = n
+                if rc1 <= rb:
+                    continue
+                cc = t[pos[c1] - 1]
+                gain = g2 + c[cc][c1] - c[cc][a1]
+                if gain > best:
+                    best, move = gain, (b, b1, cc, c1)
+        if move is None:
+            return None
+        b, b1, cc, c1 = move
+        self._exchange(a, b, cc)
+        self.length -= best
+        return (a, a1, b, b1, cc, c1)
+
+    def _exchange(self, a: int, b: int, cc: int) -> None:
+        """Re-link a → b⁺ … c → a⁺ … b → c⁺: the blocks X = a⁺…b and Y = b⁺…c trade places."""
+        n, pos = self.n, self.pos
+        start_x = pos[a] + 1
+        len_x = (pos[b] - pos[a]) % n
+        len_y = (pos[cc] - pos[b]) % n
+        len_z = n - len_x - len_y  # Z = c⁺ … a
+        blocks = [(start_x % n, len_x, len_y), ((start_x + len_x) % n, len_y, len_z),
+                  ((start_x + len_x + len_y) % n, len_z, len_x)]
+        # swapping any two adjacent blocks of a cycle gives the same cycle: write the cheapest contiguous one
+        s, first, second = min((blk for blk in blocks if blk[0] + blk[1] + blk[2] <= n), key=lambda blk: blk[1] + blk[2])
+        self._swap(s, first, second)
+
+    def _swap(self, s: int, first: int, second: int) -> None:
+        t, pos = self.t, self.pos
+        t[s : s + first + second] = t[s + first : s + first + second] + t[s : s + first]
+        for i in range(s, s + first + second):
+            pos[t[i]] = i
+
+    def kick(self, rng: random.Random) -> list[int] | None:
+        """A double bridge of three short consecutive segments; the nodes whose arcs changed."""
+        n = self.n
+        if n < 8:
+            return None
+        span = max(1, min(KICK_SPAN, (n - 2) // 3))
+        i = rng.randrange(n)
+        lens = [rng.randint(1, span) for _ in range(3)]
+        if sum(lens) >= n:
+            return None
+        if i + sum(lens) > n:  # keep the three segments contiguous in the list
+            i = n - sum(lens)
+        t, c, total = self.t, self.c, sum(lens)
+        s1 = t[i : i + lens[0]]
+        s2 = t[i + lens[0] : i + lens[0] + lens[1]]
+        s3 = t[i + lens[0] + lens[1] : i + total]
+        p, q = t[i - 1], t[(i + total) % n]
+        self.length += (c[p][s3[0]] + c[s3[-1]][s2[0]] + c[s2[-1]][s1[0]] + c[s1[-1]][q]
+                        - c[p][s1[0]] - c[s1[-1]][s2[0]] - c[s2[-1]][s3[0]] - c[s3[-1]][q])
+        t[i : i + total] = s3 + s2 + s1
+        for k in range(i, i + total):
+            self.pos[t[k]] = k
+        return [p, s1[0], s1[-1], s2[0], s2[-1], s3[0], s3[-1], q]
+
+    def restore(self, tour: list[int], length: float) -> None:
+        self.t = tour[:]
+        for i, v in enumerate(self.t):
+            self.pos[v] = i
+        self.length = length
+
+
+def candidate_lists(costs: np.ndarray, k: int, missing: float) -> list[list[int]]:
+    """Each node's ``k`` cheapest present out-arcs' heads, cheapest first (ties to the lower index)."""
+    n = len(costs)
+    k = max(1, min(k, n - 1))
+    order = np.argsort(costs, axis=1, kind="stable")[:, :k]
+    present = np.take_along_axis(costs, order, axis=1) < missing
+    return [row[keep].tolist() for row, keep in zip(order, present)]
+
+
+def chained_or3opt(
+    costs: np.ndarray,
+    tour: list[int],
+    deadline: float,
+    seed: int = 0,
+    stop: Callable[[], bool] | None = None,
+    on_improve: Callable[[list[int], float], None] | None = None,
+    k: int = CANDIDATES,
+    missing: float = np.inf,
+) -> DirectedResult:
+    """Or-3opt to a local optimum from ``tour``, then kicks until ``deadline``; the best cycle found.
+
+    ``costs`` is n × n; absent arcs cost ``missing`` (finite, ``missing_cost``: the search must be able
+    to drop one) and never enter a candidate list. The diagonal is ignored.
+    """
+    stopped = (lambda: False) if stop is None else stop
+    c = costs.copy()
+    np.fill_diagonal(c, np.inf)
+    search = Or3opt(costs.tolist(), tour, candidate_lists(c, k, missing))
+    search.optimise(deadline=deadline, stop=stop)
+    best_t, best_cost = search.t[:], search.tour_cost()
+    search.length = best_cost
+    if on_improve is not None:
+        on_improve(best_t, best_cost)
+    rng = random.Random(seed)
+    kicks = kept = 0
+    current_t, current_cost = best_t[:], best_cost
+    while time.perf_counter() < deadline and not stopped():
+        touched = search.kick(rng)
+        if touched is None:
+            break
+        kicks += 1
+        finished = search.optimise(touched, deadline, stop)
+        if finished and search.length <= current_cost + search.eps:
+            kept += 1
+            current_cost = search.tour_cost()  # re-read: the running sum drifts
+            search.length = current_cost
+            current_t = search.t[:]
+            if current_cost < best_cost - search.eps:
+                best_t, best_cost = current_t[:], current_cost
+                if on_improve is not None:
+                    on_improve(best_t, best_cost)
+        else:
+            search.restore(current_t, current_cost)
+    return DirectedResult(best_t, best_cost, kicks, kept)

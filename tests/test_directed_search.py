@@ -1,0 +1,219 @@
+"""The directed large search (backends/search/directed.py) and the ortools path that uses it
+(backends/ortools/directed.py): direction kept, lengths right, local optima, absent arcs avoided."""
+
+from __future__ import annotations
+
+import itertools
+import random
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from routec.backends.ortools.directed import DIRECTED_NODES, dense_directed_costs
+from routec.backends.search.directed import (
+    Or3opt,
+    candidate_lists,
+    chained_or3opt,
+    missing_cost,
+    patched_assignment,
+)
+
+import routec
+
+
+def random_matrix(n: int, seed: int, integer: bool = True) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    c = rng.integers(1, 50, (n, n)).astype(float) if integer else rng.uniform(0, 10, (n, n))
+    np.fill_diagonal(c, np.inf)
+    return c
+
+
+def tour_cost(c: np.ndarray, tour: list[int]) -> float:
+    return float(sum(c[a, b] for a, b in zip(tour, tour[1:] + tour[:1])))
+
+
+def search_on(c: np.ndarray, tour: list[int], k: int) -> Or3opt:
+    rows = np.where(np.isfinite(c), c, 0.0).tolist()
+    return Or3opt(rows, tour, candidate_lists(c, k, np.inf))
+
+
+def is_cycle(tour: list[int], n: int) -> bool:
+    return sorted(tour) == list(range(n))
+
+
+def rotations_equal(a: list[int], b: list[int]) -> bool:
+    k = b.index(a[0])
+    return a == b[k:] + b[:k]
+
+
+@given(st.integers(3, 40), st.integers(0, 10_000), st.booleans())
+def test_or3opt_keeps_a_cycle_and_tracks_its_length(n, seed, integer):
+    """Tests that Or-3opt to a local optimum keeps a cycle through every node, never gets dearer,
+    and that its running length is the directed cycle's cost."""
+    c = random_matrix(n, seed, integer)
+    start = list(range(n))
+    random.Random(seed).shuffle(start)
+    search = search_on(c, start, 5)
+    search.optimise()
+    assert is_cycle(search.t, n)
+    assert search.pos == [search.t.index(v) for v in range(n)]
+    assert search.length == pytest.approx(tour_cost(c, search.t), rel=1e-9, abs=1e-9)
+    assert tour_cost(c, search.t) <= tour_cost(c, start) + 1e-9
+
+
+@given(st.integers(4, 9), st.integers(0, 10_000))
+def test_with_every_candidate_no_improving_or3opt_move_is_left(n, seed):
+    """Tests the gain criterion's completeness: with every arc a candidate, the local optimum has no
+    improving segment exchange (remove (a, a⁺), (b, b⁺), (c, c⁺), add (a, b⁺), (b, c⁺), (c, a⁺)),
+    checked by trying every triple."""
+    c = random_matrix(n, seed, integer=False)
+    search = search_on(c, list(range(n)), n - 1)
+    search.optimise()
+    t = search.t
+    for i, j, k in itertools.combinations(range(n), 3):
+        a, a1, b, b1, cc, c1 = t[i], t[(i + 1) % n], t[j], t[(j + 1) % n], t[k], t[(k + 1) % n]
+        delta = c[a, b1] + c[b, c1] + c[cc, a1] - c[a, a1] - c[b, b1] - c[cc, c1]
+        assert delta >= -1e-9, (i, j, k)
+
+
+@given(st.integers(3, 30), st.data())
+def test_an_exchange_relinks_the_cycle_as_the_move_says(n, data):
+    """Tests ``_exchange`` against the move written out: a, then b⁺ … c, then a⁺ … b, then c⁺ … —
+    whichever of the three equivalent block swaps it writes."""
+    tour = list(range(n))
+    random.Random(n).shuffle(tour)
+    c = random_matrix(n, n)
+    search = search_on(c, tour, 2)
+    i = data.draw(st.integers(0, n - 1))
+    j = data.draw(st.integers(1, n - 2))
+    k = data.draw(st.integers(j + 1, n - 1))
+    rot = tour[i:] + tour[:i]
+    a, b, cc = rot[0], rot[j], rot[k]
+    expected = [a] + rot[j + 1 : k + 1] + rot[1 : j + 1] + rot[k + 1 :]
+    search._exchange(a, b, cc)
+    assert rotations_equal(search.t, expected)
+    assert search.pos == [search.t.index(v) for v in range(n)]
+
+
+@given(st.integers(8, 60), st.integers(0, 10_000))
+def test_a_kick_changes_four_arcs_and_keeps_the_length_right(n, seed):
+    """Tests the double bridge: a cycle through every node, exactly four arcs changed (so one Or-3opt
+    move cannot undo it), the running length right, and its ends reported."""
+    c = random_matrix(n, seed)
+    search = search_on(c, list(range(n)), 3)
+    before = set(zip(search.t, search.t[1:] + search.t[:1]))
+    ends = search.kick(random.Random(seed))
+    assert ends is not None and is_cycle(search.t, n)
+    after = set(zip(search.t, search.t[1:] + search.t[:1]))
+    assert len(before - after) == 4
+    assert {v for arc in before - after for v in arc} <= set(ends)
+    assert search.length == pytest.approx(tour_cost(c, search.t))
+
+
+@given(st.integers(2, 40), st.integers(0, 10_000))
+def test_the_patched_assignment_is_one_cycle_no_cheaper_than_the_assignment(n, seed):
+    """Tests that the patched assignment visits every node once, costs at least the assignment
+    bound, and is the assignment itself when that is already one cycle."""
+    from scipy.optimize import linear_sum_assignment
+
+    c = random_matrix(n, seed)
+    finite = np.where(np.isfinite(c), c, missing_cost(c))
+    tour = patched_assignment(finite)
+    assert is_cycle(tour, n)
+    rows, cols = linear_sum_assignment(finite)
+    bound = float(finite[rows, cols].sum())
+    assert tour_cost(finite, tour) >= bound - 1e-9
+    succ = dict(zip(rows.tolist(), cols.tolist()))
+    one, v = [0], succ[0]
+    while v != 0:
+        one.append(v)
+        v = succ[v]
+    if len(one) == n:
+        assert tour_cost(finite, tour) == pytest.approx(bound)
+
+
+def test_the_search_drops_absent_arcs_and_never_adds_one():
+    """Tests that from a start through absent arcs (cost ``missing``) the chained search returns a
+    cycle of present arcs, and that absent arcs are in no candidate list."""
+    n = 30
+    c = random_matrix(n, 7)
+    absent = np.random.default_rng(7).random((n, n)) < 0.3
+    np.fill_diagonal(absent, True)
+    missing = missing_cost(np.where(absent, np.inf, c))
+    costs = np.where(absent, missing, c)
+    assert all(not absent[u, v] for u, row in enumerate(candidate_lists(np.where(absent, np.inf, c), 8, np.inf)) for v in row)
+    start = list(range(n))
+    assert any(absent[a, b] for a, b in zip(start, start[1:] + start[:1]))
+    result = chained_or3opt(costs, start, time.perf_counter() + 0.5, missing=missing)
+    arcs = list(zip(result.tour, result.tour[1:] + result.tour[:1]))
+    assert is_cycle(result.tour, n) and not any(absent[a, b] for a, b in arcs)
+    assert result.cost == pytest.approx(tour_cost(c, result.tour))
+
+
+def test_the_chained_search_finds_a_planted_cheap_cycle():
+    """Tests the search end to end: one directed cycle of cost-1 arcs hidden among costs 50–99 is
+    found from the patched assignment of a matrix that hides it (its reverse costs 99)."""
+    n = 80
+    rng = np.random.default_rng(1)
+    c = rng.integers(50, 100, (n, n)).astype(float)
+    order = rng.permutation(n).tolist()
+    for a, b in zip(order, order[1:] + order[:1]):
+        c[a, b], c[b, a] = 1.0, 99.0
+    np.fill_diagonal(c, missing_cost(c))
+    result = chained_or3opt(c, patched_assignment(c), time.perf_counter() + 3.0, missing=missing_cost(c))
+    assert result.cost == n
+
+
+# ------------------------------------------------------------------ the ortools path
+
+
+def directed_problem(n: int, seed: int, **kw) -> routec.Problem:
+    rng = np.random.default_rng(seed)
+    return routec.Problem.from_matrix(rng.integers(1, 100, (n, n)).astype(float), **kw)
+
+
+@pytest.mark.parametrize("route, start, end", [("closed", None, None), ("closed", 3, None), ("open", None, None),
+                                                ("open", 5, None), ("open", None, 7), ("open", 5, 7)])
+def test_ortools_solves_a_complete_directed_matrix_by_the_directed_search(route, start, end):
+    """Tests that a complete directed matrix of 60 nodes, closed or open with any fixed ends, takes
+    the directed search and gets a verified route no dearer than the nearest-neighbour order."""
+    from routec.backends.ortools.backend import nearest_neighbour_route
+    from routec.compiler.solving import prepare
+
+    problem = directed_problem(60, 3, route=route, start=start, end=end)
+    solution = routec.solve(problem, backend="ortools", time_limit=1.5)
+    assert solution.status == routec.Status.FEASIBLE
+    assert solution.info["path"].startswith("directed")
+    inst = routec.lower(problem)
+    assert inst.is_feasible([inst.index(v) for v in solution.route])
+    if start is not None:
+        assert solution.route[0] == f"v{start + 1}"
+    if end is not None:
+        assert solution.route[-1] == f"v{end + 1}"
+    reduced = prepare(inst, "ortools").reduced  # what the backend sees: open routes closed through a dummy
+    assert solution.cost <= reduced.cost(nearest_neighbour_route(reduced)) + 1e-9
+
+
+def test_only_dense_directed_instances_take_the_directed_path():
+    """Tests the gate: symmetric, sparse, small and group instances keep their own paths."""
+    big = DIRECTED_NODES + 2
+    assert dense_directed_costs(routec.lower(directed_problem(big, 1, route="closed"))) is not None
+    assert dense_directed_costs(routec.lower(directed_problem(DIRECTED_NODES - 1, 1, route="closed"))) is None
+    sym = np.random.default_rng(2).integers(1, 100, (big, big)).astype(float)
+    assert dense_directed_costs(routec.lower(routec.Problem.from_matrix(sym + sym.T, route="closed"))) is None
+    sparse = np.random.default_rng(3).integers(1, 100, (big, big)).astype(float)
+    sparse[np.random.default_rng(3).random((big, big)) < 0.2] = np.inf
+    assert dense_directed_costs(routec.lower(routec.Problem.from_matrix(sparse, route="closed"))) is None
+
+
+def test_a_warm_start_is_the_directed_search_start():
+    """Tests that a route given as warm start is used (and kept if nothing beats it), and that a
+    non-route is ignored with a note."""
+    inst = routec.lower(directed_problem(60, 4, route="closed"))
+    first = routec.solve(inst, backend="ortools", time_limit=0.5)
+    again = routec.solve(inst, backend="ortools", time_limit=0.3, warm_start=[inst.index(v) for v in first.route])
+    assert again.info["warm_start"] == "used" and again.cost <= first.cost + 1e-9
+    ignored = routec.solve(inst, backend="ortools", time_limit=0.3, warm_start=[0, 1, 2])
+    assert ignored.info["warm_start"].startswith("not a route") and ignored.status == routec.Status.FEASIBLE
