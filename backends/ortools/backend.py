@@ -52,11 +52,11 @@ from routec.compiler.instance import Feature, Instance
 from routec.compiler.solution import RawResult, Status
 
 from ..search.paths import find_route
+from .directed import dense_directed_costs, solve_directed
 from .first import circuit_route
 from .lns import CircuitLns
 from .model import OrtoolsModel, build_model, scaled_costs
 from .precedence import add_precedence, solve_with_rules
-from .directed import dense_directed_costs, solve_directed
 from .scale import large_view, solve_large
 
 #: Seconds of search when the caller gives no time limit.
