@@ -14,8 +14,9 @@ from hypothesis import strategies as st
 from routec.backends.ortools.directed import DIRECTED_NODES, dense_directed_costs
 from routec.backends.search.directed import (
     Or3opt,
-    candidate_lists,
+    arc_costs,
     chained_or3opt,
+    matrix_costs,
     missing_cost,
     patched_assignment,
 )
@@ -35,8 +36,8 @@ def tour_cost(c: np.ndarray, tour: list[int]) -> float:
 
 
 def search_on(c: np.ndarray, tour: list[int], k: int) -> Or3opt:
-    rows = np.where(np.isfinite(c), c, 0.0).tolist()
-    return Or3opt(rows, tour, candidate_lists(c, k, np.inf))
+    costs = matrix_costs(np.where(np.isfinite(c), c, 0.0), k)
+    return Or3opt(costs.rows, tour, costs.candidates)
 
 
 def is_cycle(tour: list[int], n: int) -> bool:
@@ -134,22 +135,50 @@ def test_the_patched_assignment_is_one_cycle_no_cheaper_than_the_assignment(n, s
         assert tour_cost(finite, tour) == pytest.approx(bound)
 
 
-def test_the_search_drops_absent_arcs_and_never_adds_one():
+@pytest.mark.parametrize("sparse", [False, True])
+def test_the_search_drops_absent_arcs_and_never_adds_one(sparse):
     """Tests that from a start through absent arcs (cost ``missing``) the chained search returns a
-    cycle of present arcs, and that absent arcs are in no candidate list."""
+    cycle of present arcs, and that absent arcs are in no candidate list — from a matrix and from
+    arc arrays (a dict of out-arcs per node)."""
     n = 30
     c = random_matrix(n, 7)
     absent = np.random.default_rng(7).random((n, n)) < 0.3
     np.fill_diagonal(absent, True)
     missing = missing_cost(np.where(absent, np.inf, c))
-    costs = np.where(absent, missing, c)
-    assert all(not absent[u, v] for u, row in enumerate(candidate_lists(np.where(absent, np.inf, c), 8, np.inf)) for v in row)
+    if sparse:
+        tails, heads = np.nonzero(~absent)
+        costs = arc_costs(n, tails, heads, c[tails, heads], missing)
+        assert costs.rows[0][int(np.flatnonzero(absent[0])[0])] == missing
+    else:
+        costs = matrix_costs(np.where(absent, missing, c), missing=missing)
+    assert all(not absent[u, v] for u, row in enumerate(costs.candidates) for v in row)
+    assert all(c[u, row[i]] <= c[u, row[i + 1]] for u, row in enumerate(costs.candidates) for i in range(len(row) - 1))
     start = list(range(n))
     assert any(absent[a, b] for a, b in zip(start, start[1:] + start[:1]))
-    result = chained_or3opt(costs, start, time.perf_counter() + 0.5, missing=missing)
+    result = chained_or3opt(costs, start, time.perf_counter() + 0.5)
     arcs = list(zip(result.tour, result.tour[1:] + result.tour[:1]))
     assert is_cycle(result.tour, n) and not any(absent[a, b] for a, b in arcs)
     assert result.cost == pytest.approx(tour_cost(c, result.tour))
+
+
+@given(st.integers(8, 50), st.integers(0, 10_000))
+def test_on_a_sparse_graph_every_kept_tour_uses_present_arcs_only(n, seed):
+    """Tests the sparse rows end to end: a ring of cheap arcs plus random extra arcs (some one-way),
+    started on the ring — every tour the search reports, and its result, use listed arcs only."""
+    rng = np.random.default_rng(seed)
+    ring = rng.permutation(n).tolist()
+    arcs = {(a, b): float(rng.integers(5, 50)) for a, b in zip(ring, ring[1:] + ring[:1])}
+    for _ in range(3 * n):
+        a, b = (int(x) for x in rng.integers(0, n, 2))
+        if a != b:
+            arcs.setdefault((a, b), float(rng.integers(1, 50)))
+    tails, heads = (np.array(x) for x in zip(*arcs))
+    costs = arc_costs(n, tails, heads, np.array(list(arcs.values())), missing=n * 50.0 + 1)
+    seen = []
+    result = chained_or3opt(costs, ring, time.perf_counter() + 0.2, seed=seed, on_improve=lambda t, _c: seen.append(t[:]))
+    for tour in [*seen, result.tour]:
+        assert is_cycle(tour, n) and all((a, b) in arcs for a, b in zip(tour, tour[1:] + tour[:1]))
+    assert result.cost <= sum(arcs[a, b] for a, b in zip(ring, ring[1:] + ring[:1])) + 1e-9
 
 
 def test_the_chained_search_finds_a_planted_cheap_cycle():
@@ -162,7 +191,7 @@ def test_the_chained_search_finds_a_planted_cheap_cycle():
     for a, b in zip(order, order[1:] + order[:1]):
         c[a, b], c[b, a] = 1.0, 99.0
     np.fill_diagonal(c, missing_cost(c))
-    result = chained_or3opt(c, patched_assignment(c), time.perf_counter() + 3.0, missing=missing_cost(c))
+    result = chained_or3opt(matrix_costs(c, missing=missing_cost(c)), patched_assignment(c), time.perf_counter() + 3.0)
     assert result.cost == n
 
 
@@ -217,3 +246,44 @@ def test_a_warm_start_is_the_directed_search_start():
     assert again.info["warm_start"] == "used" and again.cost <= first.cost + 1e-9
     ignored = routec.solve(inst, backend="ortools", time_limit=0.3, warm_start=[0, 1, 2])
     assert ignored.info["warm_start"].startswith("not a route") and ignored.status == routec.Status.FEASIBLE
+
+
+def one_way_panel(nodes: int, both_ways: bool) -> routec.Problem:
+    """A generated panel whose moves cost 30 % more towards lower-numbered nodes: every edge two
+    arcs (``both_ways``), else one arc per edge, its direction at random."""
+    from routec.generate import generate
+
+    inst = routec.lower(generate("panel", nodes, int(2.5 * nodes), seed=1))
+    m = np.full((nodes, nodes), np.inf)
+    t, h, c = inst.tails, inst.heads, inst.costs
+    m[t, h] = c * (1 + 0.3 * (t > h))
+    if not both_ways:
+        drop = np.random.default_rng(1).random((nodes, nodes)) < 0.5
+        m[np.triu(drop, 1)] = np.inf
+        m[np.tril(~drop.T, -1)] = np.inf
+    return routec.Problem.from_matrix(m, route="open")
+
+
+def test_a_sparse_directed_panel_gets_a_route_from_its_two_way_arcs():
+    """Tests the sparse directed path: 400 viewpoints, every edge two arcs of different costs
+    (before: no route from the look-ahead DFS or CP-SAT's circuit) — a verified route, first built
+    on the two-way arcs, then searched."""
+    problem = one_way_panel(400, both_ways=True)
+    solution = routec.solve(problem, backend="ortools", time_limit=4)
+    assert solution.status == routec.Status.FEASIBLE
+    assert solution.info["path"].startswith("directed") and "two-way arcs" in solution.info["first_route"]
+    inst = routec.lower(problem)
+    assert inst.is_feasible([inst.index(v) for v in solution.route])
+
+
+def test_a_sparse_one_way_graph_keeps_the_routing_path():
+    """Tests the fallback: with no two-way arcs there is no undirected construction, so the
+    routing model's path runs (its own first-route searches), as before the directed search."""
+    from routec.backends.ortools.directed import bidirectional_route
+    from routec.compiler.solving import prepare
+
+    inst = prepare(routec.lower(one_way_panel(400, both_ways=False)), "ortools").reduced
+    order, how = bidirectional_route(inst, time.perf_counter() + 1, seed=0)
+    assert order is None and how["first_route"].startswith("none")
+    solution = routec.solve(inst, backend="ortools", time_limit=1)
+    assert "path" not in solution.info or not solution.info["path"].startswith("directed")

@@ -52,7 +52,7 @@ from routec.compiler.instance import Feature, Instance
 from routec.compiler.solution import RawResult, Status
 
 from ..search.paths import find_route
-from .directed import dense_directed_costs, solve_directed
+from .directed import dense_directed_costs, solve_directed, sparse_directed
 from .first import circuit_route
 from .lns import CircuitLns
 from .model import OrtoolsModel, build_model, scaled_costs
@@ -210,8 +210,10 @@ class OrtoolsBackend(Backend):
             # the view (0.3 s on a complete 1,000-node instance) counts against the limit
             return solve_large(self, instance, view, max(0.0, deadline - time.perf_counter()), warm_start, seed)
         dense = dense_directed_costs(instance)
-        if dense is not None:  # a complete directed matrix of 48+ nodes: the directed search (directed.py)
-            return solve_directed(self, instance, dense, max(0.0, deadline - time.perf_counter()), warm_start, seed)
+        if dense is not None or sparse_directed(instance):  # the directed search (directed.py)
+            found = solve_directed(self, instance, dense, max(0.0, deadline - time.perf_counter()), warm_start, seed)
+            if found is not None:
+                return found
         model = self.compile(instance, solver, limit)
         info: dict[str, Any] = {"scale": model.scale}
         initial, how = None, None

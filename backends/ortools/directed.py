@@ -1,19 +1,23 @@
-"""The ``ortools`` backend on dense directed instances: patched assignment, chained Or-3opt, CP-SAT windows.
+"""The ``ortools`` backend on directed instances it can search directly: chained Or-3opt, CP-SAT windows.
 
 Why a third path: the routing model's guided local search barely moves on a complete directed
-matrix (search/directed.py has the figures: 1.25–3.9× LKH-3's cost at 400–1,000 nodes, and
-at 1,000 nodes its model alone overran a 10 s limit by 10 s); its own moves are fine on sparse
-graphs, where few orders are routes. So an instance whose arcs between its own nodes are all there
-and not all mirrored (TSPLIB's ATSP, a one-way complete problem; an open route's dummy aside) takes
-the directed search of search/directed.py:
+matrix (bench/RESULTS.md: 1.07–3.3× LKH-3's cost at 400–1,000 nodes in 10 s, 3–13 s past its
+limit, 1.2 GB at 1,000 nodes), and on a sparse directed graph of 1,000 viewpoints its first-route
+searches (look-ahead DFS, CP-SAT circuit) found no route in 20 s. Two kinds of instance take the
+directed search of search/directed.py instead:
 
-1. the first route is the caller's warm start if it is one, else the patched assignment;
-2. chained Or-3opt to the limit — up to ``POLISH_MAX_NODES`` nodes only to ``1 - POLISH_SHARE`` of
-   it, then the CP-SAT circuit re-solved on clusters (lns.py) for the rest: its windows re-link a
-   cluster in any way, reversals included, which Or-3opt never tries (ft70 38,784 → 38,673, the
-   optimum, in 3 s).
+- **complete directed** (between its own nodes; an open route's dummy aside), 48+ nodes: TSPLIB's
+  ATSP, a one-way complete problem. First route: the patched assignment;
+- **sparse directed**, 400+ nodes (``LARGE_NODES``): first route: a Hamiltonian cycle of the
+  undirected graph of its two-way arcs (``bidirectional_route``). When there is none in time the
+  routing model's path runs as before.
 
-No routing model is built on this path (its n² arc callbacks were 1.2–2 GB at 1,000 nodes).
+Then (a warm start that is a route replaces the first route) chained Or-3opt, and the CP-SAT
+circuit re-solved on clusters (lns.py) for the last ``POLISH_SHARE`` of the time on sparse
+instances and on complete ones up to ``POLISH_MAX_NODES`` nodes: its windows re-link a cluster in
+any way, reversals included, which Or-3opt never tries (ft70 38,784 → 38,673, the optimum, in
+3 s). No routing model is built (its n² arc callbacks were 1.2–2 GB at 1,000 nodes), and a sparse
+instance gets no n × n array.
 """
 
 from __future__ import annotations
@@ -32,6 +36,8 @@ DIRECTED_NODES = 48
 #: Up to this many nodes the CP-SAT windows polish the last ``POLISH_SHARE`` of the time.
 POLISH_MAX_NODES = 200
 POLISH_SHARE = 0.25
+#: Share of the time a sparse instance's first route may take (the undirected constructions).
+FIRST_SHARE = 0.5
 #: ``ROUTEC_DIRECTED_SEARCH=0`` keeps every directed instance on the routing model's path, as before
 #: this search (the benchmarks' same-run anchor, bench/bench_directed.py).
 DIRECTED_ENV = "ROUTEC_DIRECTED_SEARCH"
@@ -63,25 +69,70 @@ def dense_directed_costs(instance: Instance) -> tuple[np.ndarray, float] | None:
     return np.where(np.isfinite(costs), costs, missing), missing
 
 
-def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, float], limit: float,
-                   warm_start: list[int] | None, seed: int) -> RawResult:
+def bidirectional_route(instance: Instance, deadline: float, seed: int) -> tuple[list[int] | None, dict[str, Any]]:
+    """A first route of a sparse directed instance from the undirected graph of its two-way arcs.
+
+    Why: a Hamiltonian cycle of that graph is a route either way round, and the undirected
+    constructions (a patched 2-matching, Pósa rotation–extension; search/large.py) find one where
+    the look-ahead DFS and CP-SAT's circuit found none in 20 s (a 1,000-viewpoint panel whose
+    arcs cost 30 % more one way). Each edge costs the mean of its two arcs; the dummy's one-way arcs
+    (an open route's ends) stay as they are, and the view joins them through its hub (graph.py).
+    """
+    from dataclasses import replace
+
+    from ..search.graph import cycle_view
+    from ..search.large import first_cycle
+
+    t, h, c = instance.tails, instance.heads, instance.costs
+    rev = instance.arc_ids(h, t)
+    hub = np.isin(t, list(instance.dummies)) | np.isin(h, list(instance.dummies))
+    keep = (rev >= 0) | hub
+    mean = np.where((rev >= 0) & ~hub, (c + c[np.maximum(rev, 0)]) / 2, c)
+    view = cycle_view(replace(instance, tails=t[keep], heads=h[keep], costs=mean[keep]))
+    if view is None:
+        return None, {"first_route": "none: the two-way arcs have no undirected view"}
+    now = time.perf_counter()
+    tour, how = first_cycle(view.graph, deadline, now + 0.6 * (deadline - now), seed=seed)
+    if tour is None:
+        return None, {**how, "first_route": "none: no cycle of the two-way arcs found in time"}
+    order = view.order(tour)
+    back = [order[0]] + order[1:][::-1]  # the same cycle the other way round, if the ends allow it
+    if instance.is_feasible(back) and instance.cost(back) < instance.cost(order):
+        order = back
+    return order, {**how, "first_route": f"{how.pop('first_cycle')} on the two-way arcs"}
+
+
+def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, float] | None, limit: float,
+                   warm_start: list[int] | None, seed: int) -> RawResult | None:
+    """The directed search (module docstring); None when a sparse instance gets no first route here
+    (the caller then runs the routing model's path)."""
     from routec.compiler.interrupt import stop_requested
 
-    from ..search.directed import chained_or3opt, patched_assignment
+    from ..search.directed import arc_costs, chained_or3opt, matrix_costs, patched_assignment
 
-    costs, missing = dense
     t0 = time.perf_counter()
     deadline = t0 + limit
-    info: dict[str, Any] = {"path": "directed: patched assignment, chained Or-3opt, CP-SAT windows (small)"}
+    info: dict[str, Any] = {"path": "directed: a first route, chained Or-3opt, CP-SAT windows"}
     tour: list[int] | None = None
     if warm_start is not None:
         ok = instance.is_feasible(list(warm_start))
         tour = [int(v) for v in warm_start] if ok else None
         info["warm_start"] = "used" if ok else "not a route of this problem: ignored"
-    if tour is None:
-        tour = patched_assignment(costs)
-        info["first_route"] = "patched assignment"
-        info["construction_s"] = round(time.perf_counter() - t0, 3)
+    if dense is not None:
+        matrix, missing = dense
+        costs = matrix_costs(matrix, missing=missing)
+        if tour is None:
+            tour = patched_assignment(matrix)
+            info["first_route"] = "patched assignment"
+    else:
+        missing = float(instance.n * float(instance.costs.max(initial=0.0)) + 1.0)
+        costs = arc_costs(instance.n, instance.tails, instance.heads, instance.costs, missing)
+        if tour is None:
+            tour, how = bidirectional_route(instance, t0 + FIRST_SHARE * limit, seed)
+            info.update(how)
+            if tour is None:
+                return None
+    info["construction_s"] = round(time.perf_counter() - t0, 3)
 
     def record(t: list[int], _cost: float | None = None) -> None:
         order = _rotated(instance, t)
@@ -89,10 +140,9 @@ def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, fl
             backend.incumbent = order
 
     record(tour)
-    polish = instance.n <= POLISH_MAX_NODES
+    polish = dense is None or instance.n <= POLISH_MAX_NODES
     search_end = deadline - POLISH_SHARE * limit if polish else deadline
-    result = chained_or3opt(costs, tour, search_end, seed=seed, stop=stop_requested, on_improve=record,
-                            missing=missing)
+    result = chained_or3opt(costs, tour, search_end, seed=seed, stop=stop_requested, on_improve=record)
     info.update(kicks=result.kicks, kicks_kept=result.kept, or3opt_s=round(time.perf_counter() - t0, 3))
     order = _rotated(instance, result.tour)
     if not instance.is_feasible(order):
@@ -101,6 +151,15 @@ def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, fl
         order = _polish(backend, instance, order, deadline, seed, info)
     info["reason"] = "interrupted" if stop_requested() else "time limit"
     return RawResult(Status.FEASIBLE, order=order, info=info)
+
+
+def sparse_directed(instance: Instance) -> bool:
+    """Whether a directed instance without an undirected view should try this path first: large
+    enough that the routing model's first routes fail (400+ nodes, ``LARGE_NODES``), one robot, no rules."""
+    from .scale import LARGE_NODES
+
+    return (os.environ.get(DIRECTED_ENV, "1") != "0" and instance.n >= LARGE_NODES and not instance.groups
+            and not instance.precedence and instance.robots == 1)
 
 
 def _polish(backend: Any, instance: Instance, order: list[int], deadline: float, seed: int,

@@ -22,9 +22,11 @@ Here every move keeps the direction of travel:
 
 A move exchanges two adjacent blocks of the cyclic tour; of the three equivalent exchanges the one
 that is contiguous in the tour list and shortest is written, so a move costs O(moved nodes).
-Arcs that do not exist (an open route's closing arcs through the dummy, a sparse instance's gaps)
-cost ``missing``, more than every tour without them, so the search drops them first and never
-adds one back.
+Costs are read as ``rows[u][v]``: lists from a complete matrix, or per node a dict of its out-arcs
+on a sparse graph (``arc_costs``: memory grows with the arcs). Arcs that do not exist (an open
+route's closing arcs through the dummy, a sparse instance's gaps) cost ``missing``, more than
+every tour without them, so the search drops them first and never adds one back: no candidate
+list holds one and no kick makes one.
 """
 
 from __future__ import annotations
@@ -221,29 +223,32 @@ class Or3opt:
         for i in range(s, s + first + second):
             pos[t[i]] = i
 
-    def kick(self, rng: random.Random) -> list[int] | None:
-        """A double bridge of three short consecutive segments; the nodes whose arcs changed."""
+    def kick(self, rng: random.Random, missing: float = np.inf) -> list[int] | None:
+        """A double bridge of three short consecutive segments through present arcs only (20 tries);
+        the nodes whose arcs changed, or None when no try found one."""
         n = self.n
         if n < 8:
             return None
         span = max(1, min(KICK_SPAN, (n - 2) // 3))
-        i = rng.randrange(n)
-        lens = [rng.randint(1, span) for _ in range(3)]
-        if sum(lens) >= n:
-            return None
-        if i + sum(lens) > n:  # keep the three segments contiguous in the list
-            i = n - sum(lens)
-        t, c, total = self.t, self.c, sum(lens)
-        s1 = t[i : i + lens[0]]
-        s2 = t[i + lens[0] : i + lens[0] + lens[1]]
-        s3 = t[i + lens[0] + lens[1] : i + total]
-        p, q = t[i - 1], t[(i + total) % n]
-        self.length += (c[p][s3[0]] + c[s3[-1]][s2[0]] + c[s2[-1]][s1[0]] + c[s1[-1]][q]
-                        - c[p][s1[0]] - c[s1[-1]][s2[0]] - c[s2[-1]][s3[0]] - c[s3[-1]][q])
-        t[i : i + total] = s3 + s2 + s1
-        for k in range(i, i + total):
-            self.pos[t[k]] = k
-        return [p, s1[0], s1[-1], s2[0], s2[-1], s3[0], s3[-1], q]
+        t, c = self.t, self.c
+        for _ in range(20):
+            lens = [rng.randint(1, span) for _ in range(3)]
+            total = sum(lens)
+            if total >= n:
+                continue
+            i = rng.randrange(n - total + 1)  # the three segments contiguous in the list
+            j, k = i + lens[0], i + lens[0] + lens[1]
+            p, q = t[i - 1], t[(i + total) % n]
+            s1, s2, s3 = t[i:j], t[j:k], t[k : i + total]
+            added = c[p][s3[0]] + c[s3[-1]][s2[0]] + c[s2[-1]][s1[0]] + c[s1[-1]][q]
+            if added >= missing:
+                continue
+            self.length += added - (c[p][s1[0]] + c[s1[-1]][s2[0]] + c[s2[-1]][s3[0]] + c[s3[-1]][q])
+            t[i : i + total] = s3 + s2 + s1
+            for m in range(i, i + total):
+                self.pos[t[m]] = m
+            return [p, s1[0], s1[-1], s2[0], s2[-1], s3[0], s3[-1], q]
+        return None
 
     def restore(self, tour: list[int], length: float) -> None:
         self.t = tour[:]
@@ -252,34 +257,66 @@ class Or3opt:
         self.length = length
 
 
-def candidate_lists(costs: np.ndarray, k: int, missing: float) -> list[list[int]]:
-    """Each node's ``k`` cheapest present out-arcs' heads, cheapest first (ties to the lower index)."""
-    n = len(costs)
+class SparseRow(dict):
+    """A node's out-arcs {head: cost}; an absent head reads as ``missing`` (a dict hit stays C-fast)."""
+
+    __slots__ = ("missing",)
+
+    def __init__(self, arcs, missing: float) -> None:
+        super().__init__(arcs)
+        self.missing = missing
+
+    def __missing__(self, key: int) -> float:
+        return self.missing
+
+
+@dataclass
+class DirectedCosts:
+    """What the search reads: ``rows[u][v]`` the cost of u → v (``missing`` when absent), and each
+    node's candidate heads, cheapest first."""
+
+    rows: list
+    candidates: list[list[int]]
+    missing: float
+
+
+def matrix_costs(costs: np.ndarray, k: int = CANDIDATES, missing: float = np.inf) -> DirectedCosts:
+    """From an n × n matrix whose absent arcs cost ``missing`` (the diagonal is ignored)."""
+    c = costs.copy()
+    np.fill_diagonal(c, np.inf)
+    n = len(c)
     k = max(1, min(k, n - 1))
-    order = np.argsort(costs, axis=1, kind="stable")[:, :k]
-    present = np.take_along_axis(costs, order, axis=1) < missing
-    return [row[keep].tolist() for row, keep in zip(order, present)]
+    order = np.argsort(c, axis=1, kind="stable")[:, :k]
+    present = np.take_along_axis(c, order, axis=1) < missing
+    return DirectedCosts(costs.tolist(), [row[keep].tolist() for row, keep in zip(order, present)], missing)
+
+
+def arc_costs(n: int, tails: np.ndarray, heads: np.ndarray, costs: np.ndarray, missing: float,
+              k: int = CANDIDATES) -> DirectedCosts:
+    """From arc arrays (a sparse graph: memory grows with the arcs, no n × n array)."""
+    by = np.lexsort((heads, costs, tails))  # per tail, cheapest first (ties to the lower head)
+    t, h, c = tails[by], heads[by], costs[by]
+    bounds = np.searchsorted(t, np.arange(n + 1)).tolist()
+    hl, cl = h.tolist(), c.tolist()
+    rows = [SparseRow(zip(hl[bounds[v] : bounds[v + 1]], cl[bounds[v] : bounds[v + 1]]), missing) for v in range(n)]
+    return DirectedCosts(rows, [hl[bounds[v] : min(bounds[v] + k, bounds[v + 1])] for v in range(n)], missing)
 
 
 def chained_or3opt(
-    costs: np.ndarray,
+    costs: DirectedCosts,
     tour: list[int],
     deadline: float,
     seed: int = 0,
     stop: Callable[[], bool] | None = None,
     on_improve: Callable[[list[int], float], None] | None = None,
-    k: int = CANDIDATES,
-    missing: float = np.inf,
 ) -> DirectedResult:
     """Or-3opt to a local optimum from ``tour``, then kicks until ``deadline``; the best cycle found.
 
-    ``costs`` is n × n; absent arcs cost ``missing`` (finite, ``missing_cost``: the search must be able
-    to drop one) and never enter a candidate list. The diagonal is ignored.
+    Absent arcs cost ``costs.missing`` (finite: the search must be able to drop one from its start)
+    and are never added: no candidate list holds one and no kick makes one.
     """
     stopped = (lambda: False) if stop is None else stop
-    c = costs.copy()
-    np.fill_diagonal(c, np.inf)
-    search = Or3opt(costs.tolist(), tour, candidate_lists(c, k, missing))
+    search = Or3opt(costs.rows, tour, costs.candidates)
     search.optimise(deadline=deadline, stop=stop)
     best_t, best_cost = search.t[:], search.tour_cost()
     search.length = best_cost
@@ -289,7 +326,7 @@ def chained_or3opt(
     kicks = kept = 0
     current_t, current_cost = best_t[:], best_cost
     while time.perf_counter() < deadline and not stopped():
-        touched = search.kick(rng)
+        touched = search.kick(rng, costs.missing)
         if touched is None:
             break
         kicks += 1
