@@ -279,7 +279,7 @@ def test_a_sparse_directed_panel_gets_a_route_from_its_two_way_arcs():
 def test_a_sparse_one_way_graph_keeps_the_routing_path():
     """Tests the fallback: with no two-way arcs there is no undirected construction, so the
     routing model's path runs (its own first-route searches), as before the directed search."""
-    from routec.backends.ortools.directed import bidirectional_route
+    from routec.backends.search.directed import bidirectional_route
     from routec.compiler.solving import prepare
 
     inst = prepare(routec.lower(one_way_panel(400, both_ways=False)), "ortools").reduced
@@ -287,3 +287,14 @@ def test_a_sparse_one_way_graph_keeps_the_routing_path():
     assert order is None and how["first_route"].startswith("none")
     solution = routec.solve(inst, backend="ortools", time_limit=1)
     assert "path" not in solution.info or not solution.info["path"].startswith("directed")
+
+
+def test_mip_highs_starts_a_sparse_directed_panel_from_its_two_way_arcs():
+    """Tests that mip:highs reports a verified route (feasible, with its bound) on a 400-viewpoint
+    panel with two differently priced arcs per edge, where its depth-first search found none."""
+    problem = one_way_panel(400, both_ways=True)
+    solution = routec.solve(problem, backend="mip:highs", time_limit=6)
+    assert solution.status in (routec.Status.FEASIBLE, routec.Status.OPTIMAL)
+    inst = routec.lower(problem)
+    assert inst.is_feasible([inst.index(v) for v in solution.route])
+    assert solution.bound is None or solution.bound <= solution.cost + 1e-6

@@ -119,6 +119,8 @@ class Incumbent:
                 if found.order is not None:
                     self.offer(found.order)
                     return True
+            elif self._directed_first_route(search_until, improve_until):
+                return True
         walk = heur.initial_walk(self.form, search_until)
         if walk is None:
             return False
@@ -127,6 +129,34 @@ class Incumbent:
             until = time.perf_counter() + kick_seconds(inst.n, len(inst.costs))
             self.kicked(until if improve_until is None else min(until, improve_until))
         return kept
+
+    def _directed_first_route(self, search_until: float, improve_until: float | None) -> bool:
+        """A large directed instance's first route: a cycle of its two-way arcs (search/directed.py),
+        improved by chained Or-3opt on its arcs; both until ``improve_until`` (as the undirected
+        large search above).
+
+        Why: the depth-first path search found no route in 20 s on a 1,000-viewpoint panel whose
+        arcs cost 30 % more one way, so the MIP reported nothing at its limit.
+        """
+        from routec.compiler.interrupt import stop_requested
+
+        from ..search.directed import arc_costs, bidirectional_route, chained_or3opt
+
+        inst = self.form.instance
+        order, _ = bidirectional_route(inst, improve_until if improve_until is not None else search_until, seed=0)
+        if order is None or not self.offer(order):
+            return False
+        if improve_until is not None and time.perf_counter() < improve_until:
+            missing = float(inst.n * float(inst.costs.max(initial=0.0)) + 1.0)
+            costs = arc_costs(inst.n, inst.tails, inst.heads, inst.costs, missing)
+            first = inst.first_candidates()[0]
+
+            def offer_tour(t: list[int], _cost: float | None = None) -> None:
+                k = t.index(first)
+                self.offer(t[k:] + t[:k])
+
+            offer_tour(chained_or3opt(costs, order, improve_until, stop=stop_requested, on_improve=offer_tour).tour)
+        return True
 
     def polish(self, deadline: float) -> bool:
         """Improve the incumbent with the large search (search/large.py: windows on sparse graphs,

@@ -36,8 +36,10 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from routec.compiler.instance import Instance
 
 #: Out-arcs per node the moves try (the cheapest ones).
 CANDIDATES = 8
@@ -343,3 +345,36 @@ def chained_or3opt(
         else:
             search.restore(current_t, current_cost)
     return DirectedResult(best_t, best_cost, kicks, kept)
+
+
+def bidirectional_route(instance: Instance, deadline: float, seed: int) -> tuple[list[int] | None, dict[str, Any]]:
+    """A first route of a sparse directed instance from the undirected graph of its two-way arcs.
+
+    Why: a Hamiltonian cycle of that graph is a route either way round, and the undirected
+    constructions (a patched 2-matching, Pósa rotation–extension; search/large.py) find one where
+    the look-ahead DFS and CP-SAT's circuit found none in 20 s (a 1,000-viewpoint panel whose
+    arcs cost 30 % more one way). Each edge costs the mean of its two arcs; the dummy's one-way arcs
+    (an open route's ends) stay as they are, and the view joins them through its hub (graph.py).
+    """
+    from dataclasses import replace
+
+    from .graph import cycle_view
+    from .large import first_cycle
+
+    t, h, c = instance.tails, instance.heads, instance.costs
+    rev = instance.arc_ids(h, t)
+    hub = np.isin(t, list(instance.dummies)) | np.isin(h, list(instance.dummies))
+    keep = (rev >= 0) | hub
+    mean = np.where((rev >= 0) & ~hub, (c + c[np.maximum(rev, 0)]) / 2, c)
+    view = cycle_view(replace(instance, tails=t[keep], heads=h[keep], costs=mean[keep]))
+    if view is None:
+        return None, {"first_route": "none: the two-way arcs have no undirected view"}
+    now = time.perf_counter()
+    tour, how = first_cycle(view.graph, deadline, now + 0.6 * (deadline - now), seed=seed)
+    if tour is None:
+        return None, {**how, "first_route": "none: no cycle of the two-way arcs found in time"}
+    order = view.order(tour)
+    back = [order[0]] + order[1:][::-1]  # the same cycle the other way round, if the ends allow it
+    if instance.is_feasible(back) and instance.cost(back) < instance.cost(order):
+        order = back
+    return order, {**how, "first_route": f"{how.pop('first_cycle')} on the two-way arcs"}
