@@ -262,3 +262,89 @@ def test_groups_solve_of_5000_plus_nodes_answers_in_time_without_a_dense_matrix(
     assert solution.status.value in ("feasible", "unknown")
     if solution.route is not None:
         assert solution.status.value == "feasible"
+
+
+def patch_grid(rows: int, cols: int, poses: int, seed: int = 0, closed: bool = False) -> Instance:
+    """A meshed part's shape: patches on a rows × cols grid, ``poses`` candidate poses per patch
+    (one group each) scattered around the patch; every pose of a patch joined to every pose of each
+    grid neighbour (as routec mesh joins candidates), at Euclidean cost. A serpentine route exists."""
+    rng = np.random.default_rng(seed)
+    patch = [(r, c) for r in range(rows) for c in range(cols)]
+    pts = np.array([(r + 0.3 * rng.standard_normal(), c + 0.3 * rng.standard_normal(), rng.random())
+                    for r, c in patch for _ in range(poses)])
+    ii, jj = [], []
+    for p, (r, c) in enumerate(patch):
+        for q in ([p + 1] if c + 1 < cols else []) + ([p + cols] if r + 1 < rows else []):
+            for a in range(p * poses, (p + 1) * poses):
+                for b in range(q * poses, (q + 1) * poses):
+                    ii += [a, b]
+                    jj += [b, a]
+    ii, jj = np.asarray(ii), np.asarray(jj)
+    costs = np.linalg.norm(pts[ii] - pts[jj], axis=1)
+    groups = tuple(tuple(range(p * poses, (p + 1) * poses)) for p in range(len(patch)))
+    return Instance("grid", tuple(f"v{k}" for k in range(len(pts))), closed, ii, jj, costs, groups=groups,
+                    group_names=tuple(f"patch{p}" for p in range(len(patch))))
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_a_sparse_cluster_graph_starts_from_its_own_hamiltonian_cycle(closed):
+    """Tests the cluster-graph start: 300 patches with 4 poses each (1,200 nodes, a sparse cluster
+    graph) get a route of real arcs at once — before it, ico4 meshed this way (297 patches) got no
+    route from ortools or mip:highs in 30 s — and the search keeps one no dearer."""
+    from routec.backends.search.gtsp import cluster_cycle, sparse_clusters
+
+    inst = patch_grid(15, 20, 4, seed=1, closed=closed)
+    model = GtspModel(inst)
+    assert sparse_clusters(model)
+    nodes = cluster_cycle(model, time.perf_counter() + 30, 0, lambda: False)
+    assert nodes is not None and sorted(model.cluster_of[nodes].tolist()) == list(range(model.k))
+    assert model.tour_cost(nodes) < model.big
+    found = search_gtsp(inst, FAR, stop=budget(200), seed=0)
+    assert found.route is not None and not evaluator.violations(inst, found.route)
+    assert evaluator.cost(inst, found.route) <= model.tour_cost(nodes) + 1e-9
+
+
+@given(st.integers(6, 40), st.integers(1, 3), st.integers(0, 10_000), st.booleans())
+def test_the_cluster_cycle_visits_each_cluster_once_over_real_arcs(k, poses, seed, one_way):
+    """Tests ``cluster_cycle`` on random sparse cluster graphs around a planted cycle (some member
+    arcs one-way): when it returns a tour, it holds one member of every cluster and only real arcs."""
+    from routec.backends.search.gtsp import cluster_cycle
+
+    rng = np.random.default_rng(seed)
+    ring = rng.permutation(k).tolist()
+    pairs = {tuple(sorted((ring[i], ring[(i + 1) % k]))) for i in range(k)}
+    for _ in range(k // 2):
+        a, b = (int(x) for x in rng.integers(0, k, 2))
+        if a != b:
+            pairs.add(tuple(sorted((a, b))))
+    ii, jj = [], []
+    for p, q in sorted(pairs):
+        for a in range(p * poses, (p + 1) * poses):
+            for b in range(q * poses, (q + 1) * poses):
+                ii.append(a)
+                jj.append(b)
+                if not one_way or rng.random() < 0.7:
+                    ii.append(b)
+                    jj.append(a)
+    ii, jj = np.asarray(ii), np.asarray(jj)
+    groups = tuple(tuple(range(p * poses, (p + 1) * poses)) for p in range(k))
+    inst = Instance("r", tuple(f"v{x}" for x in range(k * poses)), True, ii, jj, 1.0 + rng.random(len(ii)),
+                    groups=groups, group_names=tuple(f"g{p}" for p in range(k)))
+    model = GtspModel(inst)
+    nodes = cluster_cycle(model, time.perf_counter() + 2, seed, lambda: False)
+    if nodes is not None:
+        assert sorted(model.cluster_of[nodes].tolist()) == list(range(model.k))
+        assert model.tour_cost(nodes) < model.big
+        assert not evaluator.violations(inst, nodes.tolist())
+
+
+def test_ortools_routes_a_large_grid_of_patches_with_several_poses():
+    """Tests the backend end to end on 600 patches × 5 poses (3,000 nodes, open): a verified route
+    within its 4 s limit."""
+    import routec
+
+    inst = patch_grid(20, 30, 5, seed=2)
+    started = time.perf_counter()
+    solution = routec.solve(inst, backend="ortools", time_limit=4.0)
+    assert time.perf_counter() - started < 10.0
+    assert solution.status.value == "feasible" and not evaluator.violations(inst, [inst.index(v) for v in solution.route])

@@ -19,8 +19,8 @@ The solve stops early only when the route's cost reaches a proven lower bound (e
 half of its two cheapest edges: any Hamiltonian-cycle graph with unit costs stops at its first
 cycle); otherwise it uses its time and ``info["reason"]`` says why it stopped. Memory is
 O(edges): no routing model (its NextVar domains and cost callbacks) is built on this path, and no
-n × n array anywhere. Directed instances, and those without an undirected view, keep the routing
-path of backend.py at every size.
+n × n array anywhere. Directed instances (no undirected view) take the directed search of directed.py when they are
+complete or start from their two-way arcs, else the routing path of backend.py.
 """
 
 from __future__ import annotations

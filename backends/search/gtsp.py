@@ -26,6 +26,7 @@ and returns the best tour found so far; the caller verifies it with the evaluato
 from __future__ import annotations
 
 import math
+import os
 import random
 import time
 from collections.abc import Callable
@@ -49,6 +50,14 @@ MIN_STALL = 100
 MOVE_BLOCK = 3_000_000
 #: Above this many model nodes the costs are kept sparse (costs.py): a dense matrix is refused there.
 DENSE_NODES = DENSE_NODE_LIMIT
+#: The cluster-graph start (``cluster_cycle``) runs from this many clusters on, when the cluster
+#: graph has at most SPARSE_DEGREE edges per cluster (each counted from both ends), taking at most
+#: CLUSTER_CYCLE_SHARE of the time left for Pósa's construction.
+SPARSE_CLUSTERS = 50
+SPARSE_DEGREE = 24
+CLUSTER_CYCLE_SHARE = 0.5
+#: ``ROUTEC_CLUSTER_START=0`` turns that start off (the benchmarks' same-run anchor).
+CLUSTER_START_ENV = "ROUTEC_CLUSTER_START"
 #: Threshold acceptance: a worse tour is accepted while below best_of_run · (1 + τ), τ falling
 #: linearly from START_THRESHOLD to 0 over the steps of a run without improvement.
 START_THRESHOLD = 0.01
@@ -349,10 +358,14 @@ def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None
     if model.k == 1:  # closed, one cluster: one inspected node, no moves
         return GtspResult([int(model.members[0][0])], 0.0, 0, 0)
     best, best_cost = None, math.inf
-    if initial is not None:
-        start = _tour_of(model, initial)
-        if start is not None:
-            best, best_cost = model.improve(start, over, rng)
+    start = _tour_of(model, initial) if initial is not None else None
+    if start is None and sparse_clusters(model):
+        start = cluster_cycle(model, deadline, seed, asked)
+    if start is not None:
+        best, best_cost = start, model.tour_cost(start)
+        improved, cost = model.improve(start, over, rng)
+        if cost < best_cost:
+            best, best_cost = improved, cost
     iterations = restarts = 0
     while not over():
         if restarts == 0 and best is not None:  # the first run starts from the given route
@@ -383,6 +396,46 @@ def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None
     if best is None or best_cost >= model.big:
         return GtspResult(None, best_cost, iterations, restarts)
     return GtspResult(_route_of(model, best), best_cost, iterations, restarts)
+
+
+def sparse_clusters(model: GtspModel) -> bool:
+    """Whether the cluster graph (an edge where any two members are joined) is sparse: a meshed part's
+    patches, each joined to its few neighbours, where random insertion leaves missing arcs."""
+    if os.environ.get(CLUSTER_START_ENV, "1") == "0":
+        return False
+    joined = model.near < model.big
+    return model.k >= SPARSE_CLUSTERS and joined.sum() <= SPARSE_DEGREE * model.k
+
+
+def cluster_cycle(model: GtspModel, deadline: float, seed: int, stop: Callable[[], bool]) -> np.ndarray | None:
+    """A tour of real arcs from a Hamiltonian cycle of the cluster graph, its members re-picked (``reopt``).
+
+    Why: on a 1,008-patch part with 6 candidate poses per patch (ico4) random insertion and
+    ruin-and-recreate never shed their missing arcs, so neither ortools nor mip:highs reported a
+    route in 30 s, though one exists (neighbouring patches join every pair of their poses). The
+    cluster graph is an undirected sparse graph of ~1,000 nodes (each edge at its cheapest arc, the
+    open route's dummy cluster a hub at 0), whose cycle the large search's constructions find in
+    seconds (a patched 2-matching, else Pósa; large.py); the layered shortest path then picks
+    members joined along it, either way round. None when no cycle or no such members are found.
+    """
+    from .graph import CycleGraph
+    from .large import first_cycle
+
+    a, b = np.nonzero(model.near < model.big)
+    rows: list[dict[int, float]] = [{} for _ in range(model.k)]
+    for u, v, c in zip(a.tolist(), b.tolist(), model.near[a, b].tolist()):
+        rows[u][v] = c
+    now = time.perf_counter()
+    cycle, _ = first_cycle(CycleGraph(model.k, rows), deadline, now + CLUSTER_CYCLE_SHARE * (deadline - now),
+                           seed=seed, stop=stop)
+    if cycle is None:
+        return None
+    best: tuple[float, np.ndarray] | None = None
+    for order in (cycle, cycle[::-1]):  # a directed model may take its cycle one way only
+        nodes, cost = model.reopt(np.asarray([model.members[c][0] for c in order], dtype=np.int64))
+        if cost < model.big and (best is None or cost < best[0]):
+            best = (cost, nodes)
+    return None if best is None else best[1]
 
 
 def _construct(model: GtspModel, rng: random.Random) -> np.ndarray:
