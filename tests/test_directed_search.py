@@ -298,3 +298,25 @@ def test_mip_highs_starts_a_sparse_directed_panel_from_its_two_way_arcs():
     inst = routec.lower(problem)
     assert inst.is_feasible([inst.index(v) for v in solution.route])
     assert solution.bound is None or solution.bound <= solution.cost + 1e-6
+
+
+@given(st.integers(5, 30), st.integers(0, 10_000))
+def test_matrix_rows_as_views_search_exactly_as_lists(n, seed):
+    """Tests that above ``LIST_ROWS_MAX`` nodes (rows read through memoryviews of the matrix, no float
+    object per arc) Or-3opt makes exactly the moves it makes on list rows."""
+    from routec.backends.search import directed
+
+    c = np.where(np.isfinite(random_matrix(n, seed)), random_matrix(n, seed), 0.0)
+    as_lists = matrix_costs(c, 4)
+    limit = directed.LIST_ROWS_MAX
+    try:
+        directed.LIST_ROWS_MAX = 2
+        as_views = matrix_costs(c, 4)
+    finally:
+        directed.LIST_ROWS_MAX = limit
+    assert isinstance(as_views.rows[0], memoryview) and isinstance(as_lists.rows[0], list)
+    assert as_views.candidates == as_lists.candidates
+    runs = [Or3opt(costs.rows, list(range(n)), costs.candidates) for costs in (as_lists, as_views)]
+    for run in runs:
+        run.optimise()
+    assert runs[0].t == runs[1].t and runs[0].length == runs[1].length

@@ -41,6 +41,8 @@ from typing import Any
 import numpy as np
 from routec.compiler.instance import Instance
 
+from .graph import LIST_ROWS_MAX
+
 #: Out-arcs per node the moves try (the cheapest ones).
 CANDIDATES = 8
 #: Each of a kick's three segments is 1 to this many tour positions long.
@@ -290,7 +292,10 @@ def matrix_costs(costs: np.ndarray, k: int = CANDIDATES, missing: float = np.inf
     k = max(1, min(k, n - 1))
     order = np.argsort(c, axis=1, kind="stable")[:, :k]
     present = np.take_along_axis(c, order, axis=1) < missing
-    return DirectedCosts(costs.tolist(), [row[keep].tolist() for row, keep in zip(order, present)], missing)
+    # rows as lists up to LIST_ROWS_MAX nodes (list reads are the fastest), else views of the
+    # matrix: a float object per arc would be 25 M of them at 5,000 nodes
+    rows = costs.tolist() if n <= LIST_ROWS_MAX else [memoryview(row) for row in np.ascontiguousarray(costs, np.float64)]
+    return DirectedCosts(rows, [row[keep].tolist() for row, keep in zip(order, present)], missing)
 
 
 def arc_costs(n: int, tails: np.ndarray, heads: np.ndarray, costs: np.ndarray, missing: float,
@@ -365,6 +370,11 @@ def bidirectional_route(instance: Instance, deadline: float, seed: int) -> tuple
     rev = instance.arc_ids(h, t)
     hub = np.isin(t, list(instance.dummies)) | np.isin(h, list(instance.dummies))
     keep = (rev >= 0) | hub
+    lo, hi = np.minimum(t[keep], h[keep]), np.maximum(t[keep], h[keep])
+    pairs = np.unique(lo * instance.n + hi)
+    degree = np.bincount(np.concatenate([pairs // instance.n, pairs % instance.n]), minlength=instance.n)
+    if degree.min() < 2:  # a node with fewer than two neighbours there lies on no cycle of them
+        return None, {"first_route": "none: a node has fewer than two two-way arcs"}
     mean = np.where((rev >= 0) & ~hub, (c + c[np.maximum(rev, 0)]) / 2, c)
     view = cycle_view(replace(instance, tails=t[keep], heads=h[keep], costs=mean[keep]))
     if view is None:
