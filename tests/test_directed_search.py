@@ -320,3 +320,21 @@ def test_matrix_rows_as_views_search_exactly_as_lists(n, seed):
     for run in runs:
         run.optimise()
     assert runs[0].t == runs[1].t and runs[0].length == runs[1].length
+
+
+def test_sigint_during_the_directed_search_prints_the_route(tmp_path):
+    """Tests that SIGINT to `routec solve` on a 300-node ATSP matrix (the directed search's chained
+    Or-3opt) prints a verified route and exits 130 within 2 s."""
+    from interrupting import interrupt_solve
+
+    n = 300
+    m = np.random.default_rng(5).integers(1, 1000, (n, n))
+    np.fill_diagonal(m, 9999)
+    path = tmp_path / "r300.atsp"
+    path.write_text(f"NAME : r300\nTYPE : ATSP\nDIMENSION : {n}\nEDGE_WEIGHT_TYPE : EXPLICIT\n"
+                    "EDGE_WEIGHT_FORMAT : FULL_MATRIX\nEDGE_WEIGHT_SECTION\n"
+                    + "".join(" ".join(map(str, row)) + "\n" for row in m.tolist()) + "EOF\n")
+    run = interrupt_solve(path, "ortools", after_s=4)
+    assert run.returncode == 130 and "Traceback" not in run.stderr
+    assert run.data["status"] == "feasible" and run.data["interrupted"] and len(run.data["route"]) == n
+    assert run.seconds_to_stop < 2.0

@@ -143,7 +143,8 @@ class Incumbent:
         from ..search.directed import arc_costs, bidirectional_route, chained_or3opt
 
         inst = self.form.instance
-        order, _ = bidirectional_route(inst, improve_until if improve_until is not None else search_until, seed=0)
+        order, _ = bidirectional_route(inst, improve_until if improve_until is not None else search_until, seed=0,
+                                       stop=stop_requested)
         if order is None or not self.offer(order):
             return False
         if improve_until is not None and time.perf_counter() < improve_until:

@@ -101,8 +101,10 @@ def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, fl
         missing = float(instance.n * float(instance.costs.max(initial=0.0)) + 1.0)
         costs = arc_costs(instance.n, instance.tails, instance.heads, instance.costs, missing)
         if tour is None:
-            tour, how = bidirectional_route(instance, t0 + FIRST_SHARE * limit, seed)
+            tour, how = bidirectional_route(instance, t0 + FIRST_SHARE * limit, seed, stop_requested)
             info.update(how)
+            if tour is None and stop_requested():
+                return RawResult(Status.UNKNOWN, info={**info, "reason": "interrupted"})
             if tour is None:
                 return None
     info["construction_s"] = round(time.perf_counter() - t0, 3)

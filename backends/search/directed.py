@@ -352,7 +352,8 @@ def chained_or3opt(
     return DirectedResult(best_t, best_cost, kicks, kept)
 
 
-def bidirectional_route(instance: Instance, deadline: float, seed: int) -> tuple[list[int] | None, dict[str, Any]]:
+def bidirectional_route(instance: Instance, deadline: float, seed: int,
+                        stop: Callable[[], bool] | None = None) -> tuple[list[int] | None, dict[str, Any]]:
     """A first route of a sparse directed instance from the undirected graph of its two-way arcs.
 
     Why: a Hamiltonian cycle of that graph is a route either way round, and the undirected
@@ -380,7 +381,7 @@ def bidirectional_route(instance: Instance, deadline: float, seed: int) -> tuple
     if view is None:
         return None, {"first_route": "none: the two-way arcs have no undirected view"}
     now = time.perf_counter()
-    tour, how = first_cycle(view.graph, deadline, now + 0.6 * (deadline - now), seed=seed)
+    tour, how = first_cycle(view.graph, deadline, now + 0.6 * (deadline - now), seed=seed, stop=stop)
     if tour is None:
         return None, {**how, "first_route": "none: no cycle of the two-way arcs found in time"}
     order = view.order(tour)
