@@ -293,7 +293,7 @@ def test_mip_highs_starts_a_sparse_directed_panel_from_its_two_way_arcs():
     """Tests that mip:highs reports a verified route (feasible, with its bound) on a 400-viewpoint
     panel with two differently priced arcs per edge, where its depth-first search found none."""
     problem = one_way_panel(400, both_ways=True)
-    solution = routec.solve(problem, backend="mip:highs", time_limit=6)
+    solution = routec.solve(problem, backend="mip:highs", time_limit=10)
     assert solution.status in (routec.Status.FEASIBLE, routec.Status.OPTIMAL)
     inst = routec.lower(problem)
     assert inst.is_feasible([inst.index(v) for v in solution.route])

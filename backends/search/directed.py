@@ -388,4 +388,5 @@ def bidirectional_route(instance: Instance, deadline: float, seed: int,
     back = [order[0]] + order[1:][::-1]  # the same cycle the other way round, if the ends allow it
     if instance.is_feasible(back) and instance.cost(back) < instance.cost(order):
         order = back
-    return order, {**how, "first_route": f"{how.pop('first_cycle')} on the two-way arcs"}
+    built_by = how.pop("first_cycle")
+    return order, {**how, "first_route": f"{built_by} on the two-way arcs"}
