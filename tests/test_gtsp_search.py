@@ -348,3 +348,16 @@ def test_ortools_routes_a_large_grid_of_patches_with_several_poses():
     solution = routec.solve(inst, backend="ortools", time_limit=4.0)
     assert time.perf_counter() - started < 10.0
     assert solution.status.value == "feasible" and not evaluator.violations(inst, [inst.index(v) for v in solution.route])
+
+
+def test_a_directed_tour_stuck_one_missing_arc_from_its_mirror_image_is_turned_round():
+    """Tests the regression the long profile found: 7 nodes, two groups, open, directed; with seed 1
+    every random insertion ended at the mirror image of the one route (one missing arc), which no
+    2-opt or single-cluster move reaches, so the search returned no route."""
+    inst = Instance("random", tuple(f"v{i}" for i in range(7)), False,
+                    np.array([0, 1, 1, 2, 2, 3, 3, 5, 5, 5, 5, 6, 6]), np.array([3, 0, 2, 4, 6, 0, 1, 2, 3, 4, 6, 2, 4]),
+                    np.array([4.0, 1.0, 3.0, 1.0, 6.0, 8.0, 9.0, 2.0, 9.0, 7.0, 5.0, 2.0, 2.0]),
+                    groups=((0, 2, 5), (1, 4)), group_names=("g0", "g1"))
+    _, best, _ = held_karp_groups(inst)
+    found = search_gtsp(inst, FAR, stop=budget(SMALL_BUDGET), seed=1)
+    assert found.route == [3, 1, 2, 6] and same_cost(evaluator.cost(inst, found.route), best)

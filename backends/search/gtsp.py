@@ -300,12 +300,19 @@ class GtspModel:
 
     def improve(self, nodes: np.ndarray, stop: Callable[[], bool], rng: random.Random,
                 which: list[int] | None = None) -> tuple[np.ndarray, float]:
-        """2-opt, moving and re-opt until none of them gains."""
+        """2-opt, moving and re-opt until none of them gains; on a directed model the cluster order
+        is also tried the other way round (no 2-opt or one-cluster move reaches a tour's mirror
+        image, and a directed tour can be stuck one missing arc from it: a 5-cluster instance whose
+        every random insertion ended there, found by the long property profile)."""
         t, cost = nodes, self.tour_cost(nodes)
         while not stop():
             moved = self.moving(self.two_opt(t, stop), stop, rng, which)
             moved, new = self.reopt(moved)
             which = None
+            if self.directed and not new < cost - self.eps:
+                back, back_cost = self.reopt(moved[::-1].copy())
+                if back_cost < new:
+                    moved, new = back, back_cost
             if not new < cost - self.eps:
                 break
             t, cost = moved, new
