@@ -20,7 +20,6 @@ routing model's guided local search, the path every directed instance took befor
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import platform
 import sys
@@ -55,22 +54,20 @@ def atsp_text(kind: str, n: int, seed: int) -> str:
             f"EDGE_WEIGHT_FORMAT : FULL_MATRIX\nEDGE_WEIGHT_SECTION\n{rows}EOF\n")
 
 
-def instances(workdir: Path) -> list[tuple[str, Path, float | None]]:
+def instances(workdir: Path) -> list[tuple[str, Path, int, float | None]]:
+    """(name, file, nodes, optimum or None) of every instance of the run."""
     out = []
     for kind, n in GENERATED:
         path = workdir / f"{kind}{n}.atsp"
         if not path.exists():
             path.write_text(atsp_text(kind, n, seed=n))
-        out.append((f"{kind}{n}", path, None))
-    optima = {}
-    if (TSPLIB / "optima.csv").exists():
-        with open(TSPLIB / "optima.csv") as f:
-            optima = {row["name"]: float(row["optimum"]) for row in csv.DictReader(f) if row.get("optimum")}
+        out.append((f"{kind}{n}", path, n, None))
+    optima = bench_scale.published_optima()
     for path in sorted(TSPLIB.glob("*.atsp")):
         text = path.read_text(errors="replace")
         dim = next((int(line.split(":")[1]) for line in text.splitlines() if line.startswith("DIMENSION")), 0)
         if dim >= 48:
-            out.append((path.stem, path, optima.get(path.stem)))
+            out.append((path.stem, path, dim, optima.get(path.stem)))
     return out
 
 
@@ -94,10 +91,9 @@ def main() -> None:
     print("| instance | nodes | optimum | LKH cost (s) | ortools cost (s, MiB) | / LKH | / optimum | "
           "before: cost (s, MiB) | before / LKH |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for name, path, optimum in instances(workdir):
+    for name, path, nodes, optimum in instances(workdir):
         if args.only and name not in args.only:
             continue
-        nodes = next(int(line.split(":")[1]) for line in path.read_text().splitlines() if line.startswith("DIMENSION"))
         now = bench_scale.run_isolated(path, "ortools", args.seconds)
         before = {} if args.no_before else bench_scale.run_isolated(path, "ortools", args.seconds, env=BEFORE_ENV)
         ref = bench_scale.run_isolated(path, "lkh", args.seconds) if lkh else {}

@@ -148,15 +148,10 @@ class Incumbent:
         if order is None or not self.offer(order):
             return False
         if improve_until is not None and time.perf_counter() < improve_until:
-            missing = float(inst.n * float(inst.costs.max(initial=0.0)) + 1.0)
-            costs = arc_costs(inst.n, inst.tails, inst.heads, inst.costs, missing)
-            first = inst.first_candidates()[0]
-
-            def offer_tour(t: list[int], _cost: float | None = None) -> None:
-                k = t.index(first)
-                self.offer(t[k:] + t[:k])
-
-            offer_tour(chained_or3opt(costs, order, improve_until, stop=stop_requested, on_improve=offer_tour).tour)
+            costs = arc_costs(inst.n, inst.tails, inst.heads, inst.costs)
+            found = chained_or3opt(costs, order, improve_until, stop=stop_requested,
+                                   on_improve=lambda t, _cost: self.offer(inst.canonical(t)))
+            self.offer(inst.canonical(found.tour))
         return True
 
     def polish(self, deadline: float) -> bool:

@@ -27,8 +27,10 @@ import time
 from typing import Any
 
 import numpy as np
-from routec.compiler.instance import Instance
+from routec.compiler.instance import DENSE_NODE_LIMIT, Instance
 from routec.compiler.solution import RawResult, Status
+
+from .scale import LARGE_NODES, accepted_warm_start
 
 #: From this many nodes on, dense directed instances take this path (below it CP-SAT's first window
 #: holds the whole problem and proves it, lns.py).
@@ -45,13 +47,10 @@ DIRECTED_ENV = "ROUTEC_DIRECTED_SEARCH"
 
 def dense_directed_costs(instance: Instance) -> tuple[np.ndarray, float] | None:
     """(the n × n costs, the cost standing for an absent arc) when ``instance`` should take this path,
-    else None. Absent arcs (the dummy's, the diagonal) cost ``missing_cost``."""
-    from routec.compiler.instance import DENSE_NODE_LIMIT
-
+    else None. Absent arcs (the dummy's, the diagonal) cost ``missing_cost``. The caller has sent
+    groups, precedence and several robots elsewhere already."""
     n = instance.n
-    if os.environ.get(DIRECTED_ENV, "1") == "0":
-        return None
-    if not DIRECTED_NODES <= n <= DENSE_NODE_LIMIT or instance.groups or instance.precedence or instance.robots > 1:
+    if not (_enabled() and DIRECTED_NODES <= n <= DENSE_NODE_LIMIT):
         return None
     own = np.ones(n, bool)
     own[list(instance.dummies)] = False
@@ -66,7 +65,8 @@ def dense_directed_costs(instance: Instance) -> tuple[np.ndarray, float] | None:
     from ..search.directed import missing_cost
 
     missing = missing_cost(costs)
-    return np.where(np.isfinite(costs), costs, missing), missing
+    costs[~np.isfinite(costs)] = missing  # dense_costs made this array: ours to fill
+    return costs, missing
 
 
 def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, float] | None, limit: float,
@@ -86,11 +86,7 @@ def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, fl
     t0 = time.perf_counter()
     deadline = t0 + limit
     info: dict[str, Any] = {"path": "directed: a first route, chained Or-3opt, CP-SAT windows"}
-    tour: list[int] | None = None
-    if warm_start is not None:
-        ok = instance.is_feasible(list(warm_start))
-        tour = [int(v) for v in warm_start] if ok else None
-        info["warm_start"] = "used" if ok else "not a route of this problem: ignored"
+    tour = accepted_warm_start(instance, warm_start, info)
     if dense is not None:
         matrix, missing = dense
         costs = matrix_costs(matrix, missing=missing)
@@ -98,8 +94,7 @@ def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, fl
             tour = patched_assignment(matrix)
             info["first_route"] = "patched assignment"
     else:
-        missing = float(instance.n * float(instance.costs.max(initial=0.0)) + 1.0)
-        costs = arc_costs(instance.n, instance.tails, instance.heads, instance.costs, missing)
+        costs = arc_costs(instance.n, instance.tails, instance.heads, instance.costs)
         if tour is None:
             tour, how = bidirectional_route(instance, t0 + FIRST_SHARE * limit, seed, stop_requested)
             info.update(how)
@@ -110,7 +105,7 @@ def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, fl
     info["construction_s"] = round(time.perf_counter() - t0, 3)
 
     def record(t: list[int], _cost: float | None = None) -> None:
-        order = _rotated(instance, t)
+        order = instance.canonical(t)
         if instance.is_feasible(order):
             backend.incumbent = order
 
@@ -119,7 +114,7 @@ def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, fl
     search_end = deadline - POLISH_SHARE * limit if polish else deadline
     result = chained_or3opt(costs, tour, search_end, seed=seed, stop=stop_requested, on_improve=record)
     info.update(kicks=result.kicks, kicks_kept=result.kept, or3opt_s=round(time.perf_counter() - t0, 3))
-    order = _rotated(instance, result.tour)
+    order = instance.canonical(result.tour)
     if not instance.is_feasible(order):
         return RawResult(Status.UNKNOWN, info={**info, "reason": "no route found in time (the search kept an absent arc)"})
     if polish and not stop_requested() and time.perf_counter() < deadline:
@@ -130,11 +125,13 @@ def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, fl
 
 def sparse_directed(instance: Instance) -> bool:
     """Whether a directed instance without an undirected view should try this path first: large
-    enough that the routing model's first routes fail (400+ nodes, ``LARGE_NODES``), one robot, no rules."""
-    from .scale import LARGE_NODES
+    enough that the routing model's first routes fail (400+ nodes, ``LARGE_NODES``). As above, the
+    caller has sent groups, precedence and several robots elsewhere already."""
+    return _enabled() and instance.n >= LARGE_NODES
 
-    return (os.environ.get(DIRECTED_ENV, "1") != "0" and instance.n >= LARGE_NODES and not instance.groups
-            and not instance.precedence and instance.robots == 1)
+
+def _enabled() -> bool:
+    return os.environ.get(DIRECTED_ENV, "1") != "0"
 
 
 def _polish(backend: Any, instance: Instance, order: list[int], deadline: float, seed: int,
@@ -153,10 +150,3 @@ def _polish(backend: Any, instance: Instance, order: list[int], deadline: float,
     info.update(lns_rounds=result.rounds, lns_gains=result.improvements, lns_cluster=result.cluster)
     better = list(result.order)
     return better if instance.cost(better) <= instance.cost(order) else order
-
-
-def _rotated(instance: Instance, tour: list[int]) -> list[int]:
-    """The closed tour as an order from the instance's first node."""
-    first = instance.first_candidates()[0]
-    k = tour.index(first)
-    return [int(v) for v in tour[k:] + tour[:k]]

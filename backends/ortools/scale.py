@@ -40,6 +40,15 @@ LARGE_NODES = 400
 CONSTRUCT_SHARE = 0.6
 
 
+def accepted_warm_start(instance: Instance, warm_start: list[int] | None, info: dict[str, Any]) -> list[int] | None:
+    """The caller's warm start as an order when it is a route of ``instance`` (noted in ``info``), else None."""
+    if warm_start is None:
+        return None
+    ok = instance.is_feasible(list(warm_start))
+    info["warm_start"] = "used" if ok else "not a route of this problem: ignored"
+    return [int(v) for v in warm_start] if ok else None
+
+
 def large_view(instance: Instance) -> CycleView | None:
     """The undirected view when ``instance`` should take this path, else None."""
     if instance.n < LARGE_NODES:
@@ -57,11 +66,7 @@ def solve_large(backend: Any, instance: Instance, view: CycleView, limit: float,
     deadline = t0 + limit
     info: dict[str, Any] = {"path": "large: construction, then 2-opt/Or-opt + CP-SAT windows (sparse) "
                                                "or chained Lin-Kernighan (dense)"}
-    initial: list[int] | None = None
-    if warm_start is not None:
-        ok = instance.is_feasible(list(warm_start))
-        initial = list(warm_start) if ok else None
-        info["warm_start"] = "used" if ok else "not a route of this problem: ignored"
+    initial = accepted_warm_start(instance, warm_start, info)
     if initial is None:
         tour, how = first_cycle(view.graph, deadline, t0 + CONSTRUCT_SHARE * limit, seed=seed, stop=stop_requested)
         built_by = how.pop("first_cycle")

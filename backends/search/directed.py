@@ -57,10 +57,13 @@ class DirectedResult:
     kept: int
 
 
-def missing_cost(costs: np.ndarray) -> float:
-    """A cost for absent arcs above every tour of present ones: n × the dearest present arc, plus one."""
+def missing_cost(costs: np.ndarray, n: int | None = None) -> float:
+    """A cost for absent arcs above every tour of present ones: n × the dearest present arc, plus one.
+
+    ``costs``: an n × n matrix (absent arcs inf), or the arc costs of an ``n``-node instance.
+    """
     finite = costs[np.isfinite(costs)]
-    return float(len(costs) * (finite.max() if finite.size else 0.0) + 1.0)
+    return float((len(costs) if n is None else n) * (finite.max() if finite.size else 0.0) + 1.0)
 
 
 def patched_assignment(costs: np.ndarray) -> list[int]:
@@ -125,10 +128,6 @@ class Or3opt:
     def tour_cost(self) -> float:
         t, c = self.t, self.c
         return float(sum(c[a][b] for a, b in zip(t, t[1:] + t[:1])))
-
-    def succ(self, v: int) -> int:
-        i = self.pos[v] + 1
-        return self.t[i if i < self.n else 0]
 
     def optimise(self, queue: list[int] | None = None, deadline: float = float("inf"),
                  stop: Callable[[], bool] | None = None) -> bool:
@@ -298,9 +297,12 @@ def matrix_costs(costs: np.ndarray, k: int = CANDIDATES, missing: float = np.inf
     return DirectedCosts(rows, [row[keep].tolist() for row, keep in zip(order, present)], missing)
 
 
-def arc_costs(n: int, tails: np.ndarray, heads: np.ndarray, costs: np.ndarray, missing: float,
+def arc_costs(n: int, tails: np.ndarray, heads: np.ndarray, costs: np.ndarray, missing: float | None = None,
               k: int = CANDIDATES) -> DirectedCosts:
-    """From arc arrays (a sparse graph: memory grows with the arcs, no n × n array)."""
+    """From arc arrays (a sparse graph: memory grows with the arcs, no n × n array); absent arcs cost
+    ``missing``, by default ``missing_cost`` of the arcs."""
+    if missing is None:
+        missing = missing_cost(costs, n)
     by = np.lexsort((heads, costs, tails))  # per tail, cheapest first (ties to the lower head)
     t, h, c = tails[by], heads[by], costs[by]
     bounds = np.searchsorted(t, np.arange(n + 1)).tolist()

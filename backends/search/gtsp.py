@@ -369,10 +369,7 @@ def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None
     if start is None and sparse_clusters(model):
         start = cluster_cycle(model, deadline, seed, asked)
     if start is not None:
-        best, best_cost = start, model.tour_cost(start)
-        improved, cost = model.improve(start, over, rng)
-        if cost < best_cost:
-            best, best_cost = improved, cost
+        best, best_cost = model.improve(start, over, rng)
     iterations = restarts = 0
     while not over():
         if restarts == 0 and best is not None:  # the first run starts from the given route
