@@ -34,7 +34,9 @@ import bench_scale
 
 TSPLIB = bench_scale.SHARED / "tsplib"
 GENERATED = tuple((kind, n) for n in (400, 1000) for kind in ("unif", "eucp", "rbg"))
-BEFORE_ENV = {"ROUTEC_DIRECTED_SEARCH": "0"}
+#: The "before" column: the routing model's path (the default), or the directed search without its
+#: reversal moves (``--anchor or3opt``).
+ANCHORS = {"routing": {"ROUTEC_DIRECTED_SEARCH": "0"}, "or3opt": {"ROUTEC_DIRECTED_REVERSALS": "0"}}
 
 
 def atsp_text(kind: str, n: int, seed: int) -> str:
@@ -78,6 +80,8 @@ def main() -> None:
     ap.add_argument("--workdir")
     ap.add_argument("--no-lkh", action="store_true")
     ap.add_argument("--no-before", action="store_true")
+    ap.add_argument("--anchor", choices=sorted(ANCHORS), default="routing",
+                    help="what the before column runs: the routing model's path, or Or-3opt without reversals")
     args = ap.parse_args()
     workdir = Path(args.workdir or tempfile.mkdtemp(prefix="bench_directed_"))
     workdir.mkdir(parents=True, exist_ok=True)
@@ -95,7 +99,8 @@ def main() -> None:
         if args.only and name not in args.only:
             continue
         now = bench_scale.run_isolated(path, "ortools", args.seconds)
-        before = {} if args.no_before else bench_scale.run_isolated(path, "ortools", args.seconds, env=BEFORE_ENV)
+        before = {} if args.no_before else bench_scale.run_isolated(path, "ortools", args.seconds,
+                                                                        env=ANCHORS[args.anchor])
         ref = bench_scale.run_isolated(path, "lkh", args.seconds) if lkh else {}
         print("| " + " | ".join([name, str(nodes), _num(optimum), _cell(ref), _cell(now, True), _ratio(now, ref),
                                  _ratio(now, {"cost": optimum}), _cell(before, True), _ratio(before, ref)]) + " |",

@@ -12,12 +12,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from routec.backends.ortools.directed import DIRECTED_NODES, dense_directed_costs
+from routec.backends.search import directed
 from routec.backends.search.directed import (
     Or3opt,
     arc_costs,
     chained_or3opt,
     matrix_costs,
     missing_cost,
+    near_symmetric,
     patched_assignment,
 )
 
@@ -77,6 +79,107 @@ def test_with_every_candidate_no_improving_or3opt_move_is_left(n, seed):
         a, a1, b, b1, cc, c1 = t[i], t[(i + 1) % n], t[j], t[(j + 1) % n], t[k], t[(k + 1) % n]
         delta = c[a, b1] + c[b, c1] + c[cc, a1] - c[a, a1] - c[b, b1] - c[cc, c1]
         assert delta >= -1e-9, (i, j, k)
+
+
+def prefix_sums(c: np.ndarray, tour: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    nxt = tour[1:] + tour[:1]
+    return (np.concatenate([[0.0], np.cumsum([c[u, v] for u, v in zip(tour, nxt)])]),
+            np.concatenate([[0.0], np.cumsum([c[v, u] for u, v in zip(tour, nxt)])]))
+
+
+@given(st.integers(5, 120), st.integers(0, 10_000))
+def test_the_prefix_sums_follow_every_move(n, seed):
+    """Tests that the forward and backward prefix sums the reversals read stay those of the tour
+    after kicks, reversals (wrapping round the list or not), block swaps and improving moves of
+    every length — short windows are re-read arc by arc, long ones moved as blocks."""
+    c = random_matrix(n, seed, integer=False)
+    costs = matrix_costs(np.where(np.isfinite(c), c, 0.0), 6)
+    search = Or3opt(costs.rows, list(range(n)), costs.candidates, in_candidates=costs.in_candidates)
+    rng = random.Random(seed)
+    for _ in range(40):
+        move = rng.randrange(4)
+        if move == 0:
+            search.kick(rng)
+        elif move == 1:
+            search._reverse(rng.randrange(n), rng.randint(1, n - 1))
+        elif move == 2:
+            first = rng.randint(1, n - 1)
+            start = rng.randrange(n - first)
+            search._swap(start, first, rng.randint(1, n - start - first))
+        else:
+            search._improve_from(rng.randrange(n))
+        fwd, back = prefix_sums(c, search.t)
+        assert np.allclose(search.fwd, fwd) and np.allclose(search.back, back)
+        assert search.pos == [search.t.index(v) for v in range(n)]
+
+
+@given(st.integers(5, 10), st.integers(0, 10_000))
+def test_on_symmetric_costs_no_improving_reversal_is_left(n, seed):
+    """Tests the reversals' two ways in (a node's new out-arc, a node's new in-arc): with every arc
+    a candidate and symmetric costs (a path costs the same either way), the local optimum has no
+    improving 2-opt move, checked by trying every pair of arcs."""
+    c = random_matrix(n, seed, integer=False)
+    c = np.minimum(c, c.T)
+    costs = matrix_costs(np.where(np.isfinite(c), c, 0.0), n - 1)
+    search = Or3opt(costs.rows, list(range(n)), costs.candidates, in_candidates=costs.in_candidates)
+    search.optimise()
+    assert search.length == pytest.approx(tour_cost(c, search.t), abs=1e-9)
+    t = search.t
+    for i, j in itertools.combinations(range(n), 2):
+        r, r1, b, b1 = t[i], t[(i + 1) % n], t[j], t[(j + 1) % n]
+        if r1 == b or b1 == r:
+            continue
+        assert c[r, b] + c[r1, b1] - c[r, r1] - c[b, b1] >= -1e-9, (i, j)
+
+
+def test_a_reversal_drives_the_path_backwards_at_its_true_cost():
+    """Tests a directed reversal on a planted case: the optimum is the start with one path driven
+    the other way (Or-3opt keeps every path's direction, so without reversals it stays put)."""
+    n = 12
+    c = np.full((n, n), 100.0)
+    np.fill_diagonal(c, np.inf)
+    best = [0, 1, 2, 3, 8, 7, 6, 5, 4, 9, 10, 11]
+    for u, v in zip(best, best[1:] + best[:1]):
+        c[u, v] = 1.0
+    for u, v in zip(range(4, 8), range(5, 9)):  # the start's path 4 → 8 is cheap one way, dear back
+        c[u, v] = 2.0
+    c[3, 4] = c[8, 9] = 10.0
+    start = list(range(n))
+    costs = matrix_costs(c, n - 1)
+    with_rev = Or3opt(costs.rows, start, costs.candidates, in_candidates=costs.in_candidates)
+    with_rev.optimise()
+    assert with_rev.length == pytest.approx(tour_cost(c, best)) == pytest.approx(12.0)
+    assert rotations_equal(with_rev.t, best)
+    without = Or3opt(costs.rows, start, costs.candidates, reversals=False)
+    without.optimise()
+    assert without.length == pytest.approx(tour_cost(c, start))
+
+
+def test_reversals_run_on_near_symmetric_costs_only(monkeypatch):
+    """Tests the gate: Euclidean costs with one-way noise take reversals; uniform random costs,
+    a one-way sparse graph and ``ROUTEC_DIRECTED_REVERSALS=0`` do not."""
+    rng = np.random.default_rng(3)
+    p = rng.random((80, 2)) * 100
+    d = np.sqrt(((p[:, None] - p[None]) ** 2).sum(-1)) * (1 + 0.2 * rng.random((80, 80)))
+    np.fill_diagonal(d, np.inf)
+    assert near_symmetric(matrix_costs(np.where(np.isfinite(d), d, 0.0)))
+    assert not near_symmetric(matrix_costs(np.where(np.isfinite(c := random_matrix(80, 3)), c, 0.0)))
+    n = 30
+    one_way = arc_costs(n, np.arange(n), (np.arange(n) + 1) % n, np.ones(n))
+    assert not near_symmetric(one_way)
+    seen = []
+
+    class Spy(Or3opt):
+        def __init__(self, *args, **kwargs):
+            seen.append(kwargs["reversals"])
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(directed, "Or3opt", Spy)
+    near = matrix_costs(np.where(np.isfinite(d), d, 0.0))
+    chained_or3opt(near, list(range(80)), time.perf_counter() + 0.05)
+    monkeypatch.setenv("ROUTEC_DIRECTED_REVERSALS", "0")
+    chained_or3opt(near, list(range(80)), time.perf_counter() + 0.05)
+    assert seen == [True, False]
 
 
 @given(st.integers(3, 30), st.data())

@@ -1,4 +1,4 @@
-"""The large search for directed dense instances: a patched assignment, then chained Or-3opt.
+"""The large search for directed instances: a first tour, then chained Or-3opt with reversals.
 
 Why: on a complete directed matrix the routing model's guided local search barely moves — measured
 at 400 nodes in 10 s (bench/RESULTS.md): 3.6× LKH-3's cost on uniform random costs, 1.25× on
@@ -16,6 +16,14 @@ Here every move keeps the direction of travel:
   (each node's ``k`` cheapest out-arcs) with LK's gain criterion: every partial sum positive, which
   some rotation of any improving move satisfies, so starting from every a misses none. Don't-look
   bits: a queue of nodes whose arcs changed;
+- **reversals** (2-opt): remove (r, r⁺), (b, b⁺), add (r, b), (r⁺, b⁺) and drive r⁺ … b backwards.
+  On a directed tour the path's own cost changes too; prefix sums of the tour's arcs driven
+  forwards and backwards (kept up to date by every move: a moved block's inner arcs keep their
+  costs, so only its ends are re-read) give that change in O(1). Near-symmetric costs (Euclidean
+  with one-way noise, the kind direction-dependent robot moves give) need them: without them the
+  search stayed 1–2.8 % above LKH-3 at 400–1,000 nodes in 10 s. They run when the cheap arcs'
+  reverses cost about the same (``near_symmetric``); ``ROUTEC_DIRECTED_REVERSALS=0`` leaves them
+  out always (the benchmarks' same-run anchor);
 - **kicks**: three short consecutive segments S₁ S₂ S₃ re-linked as S₃ S₂ S₁ (a double bridge: four
   arcs change, so one Or-3opt move cannot undo it), then local search from the kick's ends; kept
   when no worse, else the tour before it is restored.
@@ -31,11 +39,13 @@ list holds one and no kick makes one.
 
 from __future__ import annotations
 
+import os
 import random
 import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import accumulate
 from typing import Any
 
 import numpy as np
@@ -45,6 +55,13 @@ from .graph import LIST_ROWS_MAX
 
 #: Out-arcs per node the moves try (the cheapest ones).
 CANDIDATES = 8
+#: ``ROUTEC_DIRECTED_REVERSALS=0``: Or-3opt without its reversal moves (the search before them).
+REVERSALS_ENV = "ROUTEC_DIRECTED_REVERSALS"
+#: Reversals run when the cheap arcs' reverses cost at most this many times as much (near_symmetric).
+REVERSAL_RATIO = 2.0
+#: Moves over at most this many positions update the prefix sums arc by arc (numpy's fixed cost
+#: per call is more there).
+SHORT_MOVE = 40
 #: Each of a kick's three segments is 1 to this many tour positions long.
 KICK_SPAN = 30
 
@@ -112,10 +129,14 @@ def _cycles(succ: np.ndarray) -> list[np.ndarray]:
 
 
 class Or3opt:
-    """A directed Hamiltonian cycle over ``costs`` (a list of rows), improved in place."""
+    """A directed Hamiltonian cycle over ``costs`` (a list of rows), improved in place by Or-3opt
+    moves and (``reversals``) 2-opt moves."""
 
-    def __init__(self, costs: list[list[float]], tour: list[int], candidates: list[list[int]]) -> None:
+    def __init__(self, costs: list[list[float]], tour: list[int], candidates: list[list[int]],
+                 reversals: bool = True, in_candidates: list[list[int]] | None = None) -> None:
         self.n = len(tour)
+        self.reversals = reversals
+        self.cand_in = in_candidates
         self.c = costs
         self.cand = candidates
         self.t = [int(v) for v in tour]
@@ -124,6 +145,8 @@ class Or3opt:
             self.pos[v] = i
         self.length = self.tour_cost()
         self.eps = 1e-9 * max(1.0, self.length / max(self.n, 1))
+        self.fwd = self.back = np.zeros(0)
+        self._resum()
 
     def tour_cost(self) -> float:
         t, c = self.t, self.c
@@ -163,7 +186,8 @@ class Or3opt:
         return True
 
     def _improve_from(self, a: int) -> tuple[int, ...] | None:
-        """Apply the best improving Or-3opt move whose first removed arc is (a, a⁺); its six ends."""
+        """Apply the best improving move from ``a``: an Or-3opt move whose first removed arc is
+        (a, a⁺), or a reversal through a; the ends of the arcs it changed."""
         n, c, pos, t = self.n, self.c, self.pos, self.t
         if n < 3:
             return None
@@ -200,12 +224,166 @@ class Or3opt:
                 gain = g2 + c[cc][c1] - c[cc][a1]
                 if gain > best:
                     best, move = gain, (b, b1, cc, c1)
+        if self.reversals:
+            best, move = self._best_reversal(a, pa, a1, best, move)
         if move is None:
             return None
+        if len(move) == 3:  # a reversal: (a, a⁺, b)
+            r, r1, b = move
+            b1 = t[pos[b] + 1 if pos[b] + 1 < n else 0]
+            self._reverse(pos[r1], (pos[b] - pos[r]) % n)
+            self.length -= best
+            return (r, r1, b, b1)
         b, b1, cc, c1 = move
         self._exchange(a, b, cc)
         self.length -= best
         return (a, a1, b, b1, cc, c1)
+
+    def _best_reversal(self, a: int, pa: int, a1: int, best: float, move):
+        """The best 2-opt move through ``a`` if it beats ``best``: remove (r, r⁺) and (b, b⁺), add
+        (r, b) and (r⁺, b⁺), the path r⁺ … b driven backwards. Tried with a as r (its new out-arc
+        (a, b) from its candidates) and with a as r⁺ (its new out-arc (a, b⁺)): a gaining move has
+        one of those two arcs cheaper than the arc it replaces at its tail or head."""
+        n, c, pos, t = self.n, self.c, self.pos, self.t
+        ca = c[a]
+        g0 = ca[a1]
+        for b in self.cand[a]:  # a = r
+            if g0 - ca[b] <= 0:
+                break
+            if b == a1:
+                continue
+            pb = pos[b]
+            b1 = t[pb + 1 if pb + 1 < n else 0]
+            if b1 == a:
+                continue
+            gain = self._reversal_gain(a, a1, b, b1, pa, pb)
+            if gain > best:
+                best, move = gain, (a, a1, b)
+        r = t[pa - 1]  # a = r⁺
+        g0 = c[r][a]
+        for b1 in self.cand[a]:
+            if g0 - ca[b1] <= 0:
+                break
+            if b1 == a1 or b1 == r:
+                continue
+            pb = pos[b1] - 1
+            b = t[pb]
+            gain = self._reversal_gain(r, a, b, b1, pa - 1 if pa else n - 1, pb if pb >= 0 else n - 1)
+            if gain > best:
+                best, move = gain, (r, a, b)
+        if self.cand_in is not None:  # a = b⁺: its new in-arc (r⁺, a) replaces (b, a)
+            b = r
+            g0 = c[b][a]
+            for r1 in self.cand_in[a]:
+                if g0 - c[r1][a] <= 0:
+                    break
+                if r1 == b or r1 == a1:
+                    continue
+                pr = pos[r1] - 1
+                r = t[pr]
+                gain = self._reversal_gain(r, r1, b, a, pr if pr >= 0 else n - 1, pa - 1 if pa else n - 1)
+                if gain > best:
+                    best, move = gain, (r, r1, b)
+        return best, move
+
+    def _reversal_gain(self, r: int, r1: int, b: int, b1: int, pr: int, pb: int) -> float:
+        """What driving r⁺ … b backwards saves (positions pr of r, pb of b), the path's own change
+        read from the prefix sums in O(1)."""
+        c, n, fwd, back = self.c, self.n, self.fwd, self.back
+        p = pr + 1 if pr + 1 < n else 0
+        if p <= pb:
+            turned = back[pb] - back[p] - fwd[pb] + fwd[p]
+        else:
+            turned = back[n] - back[p] + back[pb] - fwd[n] + fwd[p] - fwd[pb]
+        return c[r][r1] + c[b][b1] - c[r][b] - c[r1][b1] - float(turned)
+
+    def _resum(self) -> None:
+        """Re-read the prefix sums of the whole tour.
+
+        ``fwd[j]`` / ``back[j]`` sum the tour's arcs before position j driven forwards /
+        backwards (arc k: position k to k + 1, the last one closing the cycle), so a reversal's
+        change is the difference of two spans, read in O(1).
+        """
+        if not self.reversals:
+            return
+        t, c = self.t, self.c
+        nxt = t[1:] + t[:1]
+        self.fwd = np.fromiter(accumulate((c[u][v] for u, v in zip(t, nxt)), initial=0.0), float, self.n + 1)
+        self.back = np.fromiter(accumulate((c[v][u] for u, v in zip(t, nxt)), initial=0.0), float, self.n + 1)
+
+    def _reread(self, lo: int, hi: int) -> None:
+        """_moved for a short window: its arcs re-read one by one."""
+        t, c, n, fwd, back = self.t, self.c, self.n, self.fwd, self.back
+        first = lo - 1 if lo else 0
+        f, b = float(fwd[first]), float(back[first])
+        old_f, old_b = fwd[hi], back[hi]
+        for k in range(first, hi):
+            u, v = t[k], t[k + 1 if k + 1 < n else 0]
+            f += c[u][v]
+            b += c[v][u]
+            fwd[k + 1] = f
+            back[k + 1] = b
+        if hi < n:
+            fwd[hi + 1 :] += f - old_f
+            back[hi + 1 :] += b - old_b
+            if not lo:
+                u, v = t[n - 1], t[0]
+                fwd[n], back[n] = fwd[n - 1] + c[u][v], back[n - 1] + c[v][u]
+
+    def _moved(self, lo: int, hi: int, blocks: list[tuple[int, int, bool]]) -> None:
+        """Update the prefix sums after positions lo … hi − 1 (hi ≤ n) came to hold, in order, the
+        old blocks (start, length, reversed). A block's inner arcs keep their costs (swapped between
+        the two sums when it was reversed), so only the arcs at its ends are read; the sums after
+        hi shift by one constant."""
+        if not self.reversals:
+            return
+        t, c, n, fwd, back = self.t, self.c, self.n, self.fwd, self.back
+        if hi - lo <= SHORT_MOVE:  # re-reading a few arcs beats numpy's fixed cost per call
+            self._reread(lo, hi)
+            return
+        parts_f: list = []
+        parts_b: list = []
+
+        def junction(k: int) -> None:  # the arc from (new) position k to k + 1
+            u, v = t[k], t[k + 1 if k + 1 < n else 0]
+            parts_f.append((c[u][v],))
+            parts_b.append((c[v][u],))
+
+        if lo:
+            junction(lo - 1)
+        at = lo
+        for i, (start, length, reversed_) in enumerate(blocks):
+            if i:
+                junction(at - 1)
+            if length > 1:
+                df, db = np.diff(fwd[start : start + length]), np.diff(back[start : start + length])
+                parts_f.append(db[::-1] if reversed_ else df)
+                parts_b.append(df[::-1] if reversed_ else db)
+            at += length
+        junction(hi - 1)
+        first = lo - 1 if lo else 0
+        old_f, old_b = fwd[hi], back[hi]
+        fwd[first + 1 : hi + 1] = fwd[first] + np.cumsum(np.concatenate(parts_f))
+        back[first + 1 : hi + 1] = back[first] + np.cumsum(np.concatenate(parts_b))
+        if hi < n:
+            fwd[hi + 1 :] += fwd[hi] - old_f
+            back[hi + 1 :] += back[hi] - old_b
+            if not lo:  # position 0 changed: so did the closing arc
+                u, v = t[n - 1], t[0]
+                fwd[n], back[n] = fwd[n - 1] + c[u][v], back[n - 1] + c[v][u]
+
+    def _reverse(self, p: int, count: int) -> None:
+        """Reverse the ``count`` tour positions from ``p`` on (cyclically)."""
+        t, pos, n = self.t, self.pos, self.n
+        idx = list(range(p, p + count)) if p + count <= n else [(p + k) % n for k in range(count)]
+        vals = [t[i] for i in reversed(idx)]
+        for i, v in zip(idx, vals):
+            t[i] = v
+            pos[v] = i
+        if p + count <= n:
+            self._moved(p, p + count, [(p, count, True)])
+        else:
+            self._resum()
 
     def _exchange(self, a: int, b: int, cc: int) -> None:
         """Re-link a → b⁺ … c → a⁺ … b → c⁺: the blocks X = a⁺…b and Y = b⁺…c trade places."""
@@ -225,6 +403,7 @@ class Or3opt:
         t[s : s + first + second] = t[s + first : s + first + second] + t[s : s + first]
         for i in range(s, s + first + second):
             pos[t[i]] = i
+        self._moved(s, s + first + second, [(s + first, second, False), (s, first, False)])
 
     def kick(self, rng: random.Random, missing: float = np.inf) -> list[int] | None:
         """A double bridge of three short consecutive segments through present arcs only (20 tries);
@@ -240,24 +419,37 @@ class Or3opt:
             if total >= n:
                 continue
             i = rng.randrange(n - total + 1)  # the three segments contiguous in the list
-            j, k = i + lens[0], i + lens[0] + lens[1]
-            p, q = t[i - 1], t[(i + total) % n]
-            s1, s2, s3 = t[i:j], t[j:k], t[k : i + total]
-            added = c[p][s3[0]] + c[s3[-1]][s2[0]] + c[s2[-1]][s1[0]] + c[s1[-1]][q]
-            if added >= missing:
-                continue
-            self.length += added - (c[p][s1[0]] + c[s1[-1]][s2[0]] + c[s2[-1]][s3[0]] + c[s3[-1]][q])
-            t[i : i + total] = s3 + s2 + s1
-            for m in range(i, i + total):
-                self.pos[t[m]] = m
-            return [p, s1[0], s1[-1], s2[0], s2[-1], s3[0], s3[-1], q]
+            j, k, m = i + lens[0], i + lens[0] + lens[1], i + total
+            if c[t[i - 1]][t[k]] + c[t[m - 1]][t[j]] + c[t[k - 1]][t[i]] + c[t[j - 1]][t[m % n]] < missing:
+                return self._bridge(i, j, k, m)
         return None
 
-    def restore(self, tour: list[int], length: float) -> None:
+    def _bridge(self, i: int, j: int, k: int, m: int) -> list[int]:
+        """Re-link S₁ S₂ S₃ = t[i:j] t[j:k] t[k:m] as S₃ S₂ S₁; the ends of the arcs it changed."""
+        t, c, n = self.t, self.c, self.n
+        p, q = t[i - 1], t[m % n]
+        s1, s2, s3 = t[i:j], t[j:k], t[k:m]
+        added = c[p][s3[0]] + c[s3[-1]][s2[0]] + c[s2[-1]][s1[0]] + c[s1[-1]][q]
+        self.length += added - (c[p][s1[0]] + c[s1[-1]][s2[0]] + c[s2[-1]][s3[0]] + c[s3[-1]][q])
+        t[i:m] = s3 + s2 + s1
+        for at in range(i, m):
+            self.pos[t[at]] = at
+        self._moved(i, m, [(k, m - k, False), (j, k - j, False), (i, j - i, False)])
+        return [p, s1[0], s1[-1], s2[0], s2[-1], s3[0], s3[-1], q]
+
+    def restore(self, tour: list[int], length: float, sums: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Go back to ``tour`` (and its prefix sums, when saved: else they are re-read)."""
         self.t = tour[:]
         for i, v in enumerate(self.t):
             self.pos[v] = i
         self.length = length
+        if sums is not None:
+            self.fwd, self.back = sums[0].copy(), sums[1].copy()
+        else:
+            self._resum()
+
+    def sums(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.fwd.copy(), self.back.copy()
 
 
 class SparseRow(dict):
@@ -276,11 +468,13 @@ class SparseRow(dict):
 @dataclass
 class DirectedCosts:
     """What the search reads: ``rows[u][v]`` the cost of u → v (``missing`` when absent), and each
-    node's candidate heads, cheapest first."""
+    node's candidate heads (and tails), cheapest first."""
 
     rows: list
     candidates: list[list[int]]
     missing: float
+    #: each node's cheapest in-arcs' tails (the reversal moves' third way in), cheapest first
+    in_candidates: list[list[int]] | None = None
 
 
 def matrix_costs(costs: np.ndarray, k: int = CANDIDATES, missing: float = np.inf) -> DirectedCosts:
@@ -294,7 +488,10 @@ def matrix_costs(costs: np.ndarray, k: int = CANDIDATES, missing: float = np.inf
     # rows as lists up to LIST_ROWS_MAX nodes (list reads are the fastest), else views of the
     # matrix: a float object per arc would be 25 M of them at 5,000 nodes
     rows = costs.tolist() if n <= LIST_ROWS_MAX else [memoryview(row) for row in np.ascontiguousarray(costs, np.float64)]
-    return DirectedCosts(rows, [row[keep].tolist() for row, keep in zip(order, present)], missing)
+    into = np.argsort(c, axis=0, kind="stable")[:k, :].T  # per head, its cheapest tails
+    into_present = np.take_along_axis(c.T, into, axis=1) < missing
+    return DirectedCosts(rows, [row[keep].tolist() for row, keep in zip(order, present)], missing,
+                         [row[keep].tolist() for row, keep in zip(into, into_present)])
 
 
 def arc_costs(n: int, tails: np.ndarray, heads: np.ndarray, costs: np.ndarray, missing: float | None = None,
@@ -308,7 +505,27 @@ def arc_costs(n: int, tails: np.ndarray, heads: np.ndarray, costs: np.ndarray, m
     bounds = np.searchsorted(t, np.arange(n + 1)).tolist()
     hl, cl = h.tolist(), c.tolist()
     rows = [SparseRow(zip(hl[bounds[v] : bounds[v + 1]], cl[bounds[v] : bounds[v + 1]]), missing) for v in range(n)]
-    return DirectedCosts(rows, [hl[bounds[v] : min(bounds[v] + k, bounds[v + 1])] for v in range(n)], missing)
+    into = np.lexsort((tails, costs, heads))  # per head, cheapest first (ties to the lower tail)
+    ti = tails[into].tolist()
+    ends = np.searchsorted(heads[into], np.arange(n + 1)).tolist()
+    return DirectedCosts(rows, [hl[bounds[v] : min(bounds[v] + k, bounds[v + 1])] for v in range(n)], missing,
+                         [ti[ends[v] : min(ends[v] + k, ends[v + 1])] for v in range(n)])
+
+
+def near_symmetric(costs: DirectedCosts, sample: int = 2000) -> bool:
+    """Whether the reversal moves should run: the candidate arcs' reverses cost at most
+    ``REVERSAL_RATIO`` × as much, at the median (over at most ``sample`` nodes' three cheapest).
+
+    Why: where a path costs about the same driven backwards (Euclidean with one-way noise, the TSPLIB
+    ATSP files but ft53) reversals lift the search; where reverse arcs are unrelated (uniform
+    random costs: median ratio 46–104; stacker-crane-like: 10–16) no reversal gains and their
+    bookkeeping cuts the kicks to a third (bench/RESULTS.md). A one-way sparse graph reads its
+    absent reverses as ``missing``: no reversals.
+    """
+    rows, n = costs.rows, len(costs.rows)
+    step = max(1, n // sample)
+    ratios = [rows[v][u] / w for u in range(0, n, step) for v in costs.candidates[u][:3] if (w := rows[u][v]) > 0]
+    return bool(ratios) and float(np.median(ratios)) <= REVERSAL_RATIO
 
 
 def chained_or3opt(
@@ -325,7 +542,8 @@ def chained_or3opt(
     and are never added: no candidate list holds one and no kick makes one.
     """
     stopped = (lambda: False) if stop is None else stop
-    search = Or3opt(costs.rows, tour, costs.candidates)
+    reversals = os.environ.get(REVERSALS_ENV, "1") != "0" and near_symmetric(costs)
+    search = Or3opt(costs.rows, tour, costs.candidates, reversals=reversals, in_candidates=costs.in_candidates)
     search.optimise(deadline=deadline, stop=stop)
     best_t, best_cost = search.t[:], search.tour_cost()
     search.length = best_cost
@@ -333,7 +551,7 @@ def chained_or3opt(
         on_improve(best_t, best_cost)
     rng = random.Random(seed)
     kicks = kept = 0
-    current_t, current_cost = best_t[:], best_cost
+    current_t, current_cost, current_sums = best_t[:], best_cost, search.sums()
     while time.perf_counter() < deadline and not stopped():
         touched = search.kick(rng, costs.missing)
         if touched is None:
@@ -344,13 +562,13 @@ def chained_or3opt(
             kept += 1
             current_cost = search.tour_cost()  # re-read: the running sum drifts
             search.length = current_cost
-            current_t = search.t[:]
+            current_t, current_sums = search.t[:], search.sums()
             if current_cost < best_cost - search.eps:
                 best_t, best_cost = current_t[:], current_cost
                 if on_improve is not None:
                     on_improve(best_t, best_cost)
         else:
-            search.restore(current_t, current_cost)
+            search.restore(current_t, current_cost, current_sums)
     return DirectedResult(best_t, best_cost, kicks, kept)
 
 
