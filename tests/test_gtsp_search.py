@@ -361,3 +361,88 @@ def test_a_directed_tour_stuck_one_missing_arc_from_its_mirror_image_is_turned_r
     _, best, _ = held_karp_groups(inst)
     found = search_gtsp(inst, FAR, stop=budget(SMALL_BUDGET), seed=1)
     assert found.route == [3, 1, 2, 6] and same_cost(evaluator.cost(inst, found.route), best)
+
+
+def one_way_dearer(inst: Instance, seed: int) -> Instance:
+    """The same graph with every arc towards the lower-numbered node up to 30 % dearer: a directed model."""
+    rng = np.random.default_rng(seed)
+    t, h = np.asarray(inst.tails), np.asarray(inst.heads)
+    return replace(inst, costs=np.where(h < t, 1.0 + 0.3 * rng.random(len(t)), 1.0) * np.asarray(inst.costs))
+
+
+def near_and_full(inst: Instance) -> tuple[GtspModel, GtspModel]:
+    near, full = GtspModel(inst), GtspModel(inst)
+    full.adj = None
+    assert near.adj is not None
+    return near, full
+
+
+@given(st.integers(0, 10_000), st.integers(0, 40), st.booleans())
+def test_neighbour_places_price_every_insertion_without_two_missing_arcs(seed, removed, directed):
+    """Tests ``best_insertion`` on a sparse cluster graph: pricing only the edges with an end in a
+    joined cluster finds the cheapest place and member of all, whenever that place has at most one
+    missing arc (it needs one real arc, so one end joined), also when the tour has missing arcs."""
+    inst = patch_grid(8, 8, 3, seed=seed % 50)
+    if directed:
+        inst = one_way_dearer(inst, seed)
+    near, full = near_and_full(inst)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(near.k)
+    gone, kept = order[:removed], order[removed:]
+    nodes = np.asarray([near.members[c][rng.integers(len(near.members[c]))] for c in kept], dtype=np.int64)
+    for cluster in gone.tolist()[:5] or [int(order[0])]:
+        rest = nodes if cluster in gone else nodes[near.cluster_of[nodes] != cluster]
+        _, _, got = near.best_insertion(rest, cluster)
+        i, member, best = full.best_insertion(rest, cluster)
+        a, b = rest[i], rest[(i + 1) % len(rest)]
+        if (full.c[a, member] >= full.big) + (full.c[member, b] >= full.big) <= 1:
+            assert got == pytest.approx(best, abs=1e-9), (cluster, got, best)
+
+
+@given(st.integers(0, 10_000), st.booleans())
+def test_neighbour_two_opt_leaves_no_improving_move_with_a_real_new_edge(seed, directed):
+    """Tests ``two_opt`` on a sparse cluster graph: after it, brute force over every pair of tour
+    edges finds no improving reversal one of whose two new edges is a real arc (the neighbour
+    pairs it prices hold all of them), on random tours full of missing arcs."""
+    inst = patch_grid(8, 8, 2, seed=seed % 50)
+    if directed:
+        inst = one_way_dearer(inst, seed)
+    model = GtspModel(inst)
+    rng = np.random.default_rng(seed)
+    t = np.asarray([model.members[c][0] for c in rng.permutation(model.k)], dtype=np.int64)
+    t = model.two_opt(t, lambda: False)
+    k, c = len(t), model.c
+    assert sorted(model.cluster_of[t].tolist()) == list(range(model.k))
+    for i, j in itertools.combinations(range(k), 2):
+        if j - i < 2 or (i == 0 and j == k - 1):
+            continue
+        new = [(t[i], t[j]), (t[i + 1], t[(j + 1) % k])]
+        if all(c[a, b] >= model.big for a, b in new):
+            continue
+        turned = t.copy()
+        turned[i + 1 : j + 1] = turned[i + 1 : j + 1][::-1]
+        assert model.tour_cost(turned) >= model.tour_cost(t) - model.eps, (i, j)
+
+
+def test_relinked_names_the_clusters_whose_tour_neighbours_changed():
+    """Tests the don't-look bits of the sparse-graph improve: a reversed stretch changes the
+    neighbours of its two ends and of the nodes beside it only (as a pair on an undirected model;
+    on a directed one every cluster inside turns round too)."""
+    inst = patch_grid(8, 8, 2, seed=0)
+    model = GtspModel(inst)
+    t = np.asarray([model.members[c][0] for c in range(model.k)], dtype=np.int64)
+    turned = t.copy()
+    turned[10:20] = turned[10:20][::-1]
+    assert model._relinked(t, turned) == sorted(model.cluster_of[t[[9, 10, 19, 20]]].tolist())
+    directed = GtspModel(one_way_dearer(inst, 0))
+    assert directed.directed
+    assert directed._relinked(t, turned) == sorted(directed.cluster_of[t[9:21]].tolist())
+
+
+def test_the_neighbour_moves_have_an_off_switch(monkeypatch):
+    """Tests ``ROUTEC_GTSP_NEAR=0`` (the benchmarks' anchor): every place is priced again."""
+    inst = patch_grid(8, 8, 2, seed=0)
+    assert GtspModel(inst).adj is not None
+    monkeypatch.setenv("ROUTEC_GTSP_NEAR", "0")
+    assert GtspModel(inst).adj is None
+    assert GtspModel(inst).sparse_graph

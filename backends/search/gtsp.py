@@ -15,6 +15,13 @@ the clusters* and re-pick every member optimally for an order, which is cheap:
   and re-insert them in random order; the result is accepted when below a threshold that shrinks
   to zero over a run; **restarts** from a fresh random insertion when a run stalls, to the deadline.
 
+On a sparse cluster graph (a meshed part: each patch joined to its few neighbours, 50+ clusters)
+the search starts from a Hamiltonian cycle of that graph (``cluster_cycle``) and prices only
+neighbour moves: a cluster's places are the edges with an end in a cluster joined to it, 2-opt's
+pairs those whose new edge joins two joined clusters — every move without a missing arc is among
+them — and after the first round of an ``improve`` only the clusters whose tour neighbours changed
+move again. At 1,000 patches × 6 poses that is ~25× more ruin-and-recreate steps a second.
+
 Every rule of a groups instance becomes the one model: a cluster per group and one per node in no
 group; a fixed start or end narrows its cluster to that node; an open route gets a dummy cluster
 d with d → allowed first nodes and allowed last nodes → d at cost 0, so every route is a closed
@@ -58,6 +65,9 @@ SPARSE_DEGREE = 24
 CLUSTER_CYCLE_SHARE = 0.5
 #: ``ROUTEC_CLUSTER_START=0`` turns that start off (the benchmarks' same-run anchor).
 CLUSTER_START_ENV = "ROUTEC_CLUSTER_START"
+#: ``ROUTEC_GTSP_NEAR=0``: on a sparse cluster graph, price every place and every pair of edges as
+#: on a dense one (the benchmarks' same-run anchor for the neighbour-list moves).
+NEAR_MOVES_ENV = "ROUTEC_GTSP_NEAR"
 #: Threshold acceptance: a worse tour is accepted while below best_of_run · (1 + τ), τ falling
 #: linearly from START_THRESHOLD to 0 over the steps of a run without improvement.
 START_THRESHOLD = 0.01
@@ -106,6 +116,15 @@ class GtspModel:
         self._blocks: dict[tuple[int, int], np.ndarray] = {}
         self.near = self._nearness()
         self.eps = GAIN_EPS * max(1.0, top)
+        joined = self.near < self.big
+        #: a meshed part's patches, each joined to its few neighbours (``sparse_clusters``)
+        self.sparse_graph = self.k >= SPARSE_CLUSTERS and int(joined.sum()) <= SPARSE_DEGREE * self.k
+        #: per cluster, the clusters joined to it: the only places and 2-opt partners worth pricing
+        #: on a sparse cluster graph (None: price them all)
+        self.adj: list[np.ndarray] | None = None
+        if self.sparse_graph and os.environ.get(NEAR_MOVES_ENV, "1") != "0":
+            self.adj = [np.flatnonzero(row) for row in joined]
+            self._pairs = np.nonzero(np.triu(joined | joined.T, 1))  # each joined pair once
 
     def _arcs(self, inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every arc of the model: the instance's, and the dummy's links of an open route (cost 0)."""
@@ -184,12 +203,31 @@ class GtspModel:
         if len(nodes) == 0:
             return 0, int(m[0]), 0.0
         c = self.c
+        edges = self._near_edges(nodes, cluster)
+        if edges is not None:
+            a, b = nodes[edges], nodes[(edges + 1) % len(nodes)]
+            delta = c[a[:, None], m[None, :]] + c[m[None, :], b[:, None]] - c[a, b][:, None]
+            i, j = divmod(int(np.argmin(delta)), len(m))
+            return int(edges[i]), int(m[j]), float(delta[i, j])
         nxt = np.concatenate((nodes[1:], nodes[:1]))
         base = c[nodes, nxt] if len(nodes) > 1 else np.zeros(1)
         delta = c[nodes[:, None], m[None, :]] + c[m[None, :], nxt[:, None]] - base[:, None]
         flat = int(np.argmin(delta))
         i, j = divmod(flat, len(m))
         return i, int(m[j]), float(delta[i, j])
+
+    def _near_edges(self, nodes: np.ndarray, cluster: int) -> np.ndarray | None:
+        """On a sparse cluster graph, the tour edges (by position) with an end in a cluster joined to
+        ``cluster``: every place it can go without a missing arc, and the places with one, so the
+        cheapest of them is the cheapest place of all unless none of its neighbours is in the tour
+        (then None, as on a dense graph: price every edge)."""
+        if self.adj is None or len(nodes) < 3:
+            return None
+        at = np.full(self.k, -1, dtype=np.int64)
+        at[self.cluster_of[nodes]] = np.arange(len(nodes))
+        p = at[self.adj[cluster]]
+        p = p[p >= 0]
+        return np.unique(np.concatenate((p, (p - 1) % len(nodes)))) if len(p) else None
 
     def insert_all(self, nodes: np.ndarray, clusters: list[int], rng: random.Random, noise: float = 0.0) -> np.ndarray:
         """Insert each cluster at its cheapest place, in the given order (noise: random cost factors)."""
@@ -206,12 +244,15 @@ class GtspModel:
     def _noisy_insertion(self, nodes: np.ndarray, cluster: int, rng: random.Random, noise: float) -> tuple[int, int]:
         m = self.members[cluster]
         c = self.c
-        nxt = np.concatenate((nodes[1:], nodes[:1]))
-        delta = c[nodes[:, None], m[None, :]] + c[m[None, :], nxt[:, None]] - c[nodes, nxt][:, None]
+        edges = self._near_edges(nodes, cluster)
+        if edges is None:
+            edges = np.arange(len(nodes))
+        a, b = nodes[edges], nodes[(edges + 1) % len(nodes)]
+        delta = c[a[:, None], m[None, :]] + c[m[None, :], b[:, None]] - c[a, b][:, None]
         gen = np.random.default_rng(rng.getrandbits(32))
         delta = delta * (1.0 + noise * gen.random(delta.shape))
         i, j = divmod(int(np.argmin(delta)), len(m))
-        return i, int(m[j])
+        return int(edges[i]), int(m[j])
 
     # ------------------------------------------------------------------ local search
     def two_opt(self, nodes: np.ndarray, stop: Callable[[], bool]) -> np.ndarray:
@@ -220,6 +261,8 @@ class GtspModel:
         k = len(t)
         if k < 4:
             return t
+        if self.adj is not None and k == self.k:
+            return self._two_opt_near(t, stop)
         iu = np.triu(np.ones((k, k), bool), 2)
         iu[0, k - 1] = False  # the two edges at t[0] are adjacent
         while not stop():
@@ -239,6 +282,39 @@ class GtspModel:
             t[i + 1 : j + 1] = t[i + 1 : j + 1][::-1].copy()
         return t
 
+    def _two_opt_near(self, t: np.ndarray, stop: Callable[[], bool]) -> np.ndarray:
+        """``two_opt`` on a sparse cluster graph: only moves whose new edge (t[i], t[j]) or
+        (t[i+1], t[j+1]) joins two joined clusters are priced (every move without a missing arc is
+        one of them) — about k × 24 instead of k² / 2 pairs."""
+        k = len(t)
+        cu, cv = self._pairs
+        while not stop():
+            at = np.empty(self.k, dtype=np.int64)
+            at[self.cluster_of[t]] = np.arange(k)
+            pu, pv = at[cu], at[cv]
+            lo, hi = np.minimum(pu, pv), np.maximum(pu, pv)
+            # the pair as the first new edge (t[i], t[j]), or as the second (t[i+1], t[j+1]) —
+            # which closes the tour (j + 1 = k ≡ 0) when one end is at position 0
+            wrap = lo == 0
+            i = np.concatenate((lo, lo - 1, hi[wrap] - 1))
+            j = np.concatenate((hi, hi - 1, np.full(int(wrap.sum()), k - 1)))
+            keep = (i >= 0) & (j - i >= 2) & ~((i == 0) & (j == k - 1))
+            i, j = i[keep], j[keep]
+            nxt = np.roll(t, -1)
+            out = self.c[t, nxt]
+            delta = self.c[t[i], t[j]] + self.c[nxt[i], nxt[j]] - out[i] - out[j]
+            if self.directed:  # reversing t[i+1..j] turns its inner arcs round
+                pre = np.r_[0.0, np.cumsum(self.c[nxt, t] - out)]
+                delta = delta + pre[j] - pre[i + 1]
+            if not len(delta):
+                break
+            best = int(np.argmin(delta))
+            if not delta[best] < -self.eps:
+                break
+            a, b = int(i[best]), int(j[best])
+            t[a + 1 : b + 1] = t[a + 1 : b + 1][::-1].copy()
+        return t
+
     def moving(self, nodes: np.ndarray, stop: Callable[[], bool], rng: random.Random,
                which: list[int] | None = None) -> np.ndarray:
         """Take a cluster out and put it back at its cheapest place and member, best move first, while one gains.
@@ -247,7 +323,7 @@ class GtspModel:
         block — when that block is small enough; else one cluster at a time (``_moving_each``).
         """
         k = len(nodes)
-        if k < 3:
+        if k < 3 or (which is not None and not len(which)):
             return nodes.copy()
         if k * k * self.pad.shape[1] > MOVE_BLOCK:
             return self._moving_each(nodes, stop, rng, which)
@@ -308,7 +384,9 @@ class GtspModel:
         while not stop():
             moved = self.moving(self.two_opt(t, stop), stop, rng, which)
             moved, new = self.reopt(moved)
-            which = None
+            # a sparse cluster graph's next round moves only the clusters whose tour neighbours
+            # changed (don't-look bits: a whole pass is 1,000 insertions at 1,000 patches)
+            which = None if self.adj is None else self._relinked(t, moved)
             if self.directed and not new < cost - self.eps:
                 back, back_cost = self.reopt(moved[::-1].copy())
                 if back_cost < new:
@@ -317,6 +395,20 @@ class GtspModel:
                 break
             t, cost = moved, new
         return t, cost
+
+    def _relinked(self, before: np.ndarray, after: np.ndarray) -> list[int]:
+        """The clusters whose tour neighbours differ between two tours of every cluster (as a pair
+        on an undirected model: a reversed stretch keeps them)."""
+        def links(t: np.ndarray) -> np.ndarray:
+            c = self.cluster_of[t]
+            pair = np.stack((np.roll(c, 1), np.roll(c, -1)), axis=1)
+            out = np.empty((self.k, 2), dtype=np.int64)
+            out[c] = pair if self.directed else np.sort(pair, axis=1)
+            return out
+
+        if len(before) != self.k or len(after) != self.k:
+            return list(range(self.k))
+        return np.flatnonzero((links(before) != links(after)).any(axis=1)).tolist()
 
     # ------------------------------------------------------------------ ruin
     def ruin(self, nodes: np.ndarray, rng: random.Random) -> tuple[np.ndarray, list[int]]:
@@ -405,10 +497,7 @@ def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None
 def sparse_clusters(model: GtspModel) -> bool:
     """Whether the cluster graph (an edge where any two members are joined) is sparse: a meshed part's
     patches, each joined to its few neighbours, where random insertion leaves missing arcs."""
-    if os.environ.get(CLUSTER_START_ENV, "1") == "0":
-        return False
-    joined = model.near < model.big
-    return model.k >= SPARSE_CLUSTERS and joined.sum() <= SPARSE_DEGREE * model.k
+    return os.environ.get(CLUSTER_START_ENV, "1") != "0" and model.sparse_graph
 
 
 def cluster_cycle(model: GtspModel, deadline: float, seed: int, stop: Callable[[], bool]) -> np.ndarray | None:
