@@ -20,7 +20,7 @@ the search starts from a Hamiltonian cycle of that graph (``cluster_cycle``) and
 neighbour moves: a cluster's places are the edges with an end in a cluster joined to it, 2-opt's
 pairs those whose new edge joins two joined clusters — every move without a missing arc is among
 them — and after the first round of an ``improve`` only the clusters whose tour neighbours changed
-move again. At 1,000 patches × 6 poses that is ~25× more ruin-and-recreate steps a second.
+move again. At 1,000 patches × 6 poses that is ~30× more ruin-and-recreate steps a second.
 
 Every rule of a groups instance becomes the one model: a cluster per group and one per node in no
 group; a fixed start or end narrows its cluster to that node; an open route gets a dummy cluster
