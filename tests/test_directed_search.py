@@ -326,6 +326,27 @@ def test_ortools_solves_a_complete_directed_matrix_by_the_directed_search(route,
         assert solution.route[-1] == f"v{end + 1}"
     reduced = prepare(inst, "ortools").reduced  # what the backend sees: open routes closed through a dummy
     assert solution.cost <= reduced.cost(nearest_neighbour_route(reduced)) + 1e-9
+    assert solution.info["reversals"] is False  # uniform random costs: reverse arcs unrelated
+
+
+@pytest.mark.parametrize("route, start, end", [("closed", None, None), ("open", None, None), ("open", 5, None),
+                                                ("open", None, 7), ("open", 5, 7)])
+def test_near_symmetric_costs_take_reversals_and_keep_fixed_ends(route, start, end):
+    """Tests the reversal moves end to end: Euclidean costs with one-way noise run them, and an
+    open route's fixed ends hold (the dummy's arcs are one-way there: no reversal may drive one
+    backwards), the route verified by the evaluator."""
+    rng = np.random.default_rng(5)
+    p = rng.random((70, 2)) * 100
+    m = np.sqrt(((p[:, None] - p[None]) ** 2).sum(-1)) * (1 + 0.2 * rng.random((70, 70)))
+    problem = routec.Problem.from_matrix(np.rint(m) + 1, route=route, start=start, end=end)
+    solution = routec.solve(problem, backend="ortools", time_limit=1.5)
+    assert solution.status == routec.Status.FEASIBLE and solution.info["reversals"] is True
+    inst = routec.lower(problem)
+    assert inst.is_feasible([inst.index(v) for v in solution.route])
+    if start is not None:
+        assert solution.route[0] == f"v{start + 1}"
+    if end is not None:
+        assert solution.route[-1] == f"v{end + 1}"
 
 
 def test_only_dense_directed_instances_take_the_directed_path():

@@ -113,7 +113,8 @@ def solve_directed(backend: Any, instance: Instance, dense: tuple[np.ndarray, fl
     polish = dense is None or instance.n <= POLISH_MAX_NODES
     search_end = deadline - POLISH_SHARE * limit if polish else deadline
     result = chained_or3opt(costs, tour, search_end, seed=seed, stop=stop_requested, on_improve=record)
-    info.update(kicks=result.kicks, kicks_kept=result.kept, or3opt_s=round(time.perf_counter() - t0, 3))
+    info.update(kicks=result.kicks, kicks_kept=result.kept, reversals=result.reversals,
+                or3opt_s=round(time.perf_counter() - t0, 3))
     order = instance.canonical(result.tour)
     if not instance.is_feasible(order):
         return RawResult(Status.UNKNOWN, info={**info, "reason": "no route found in time (the search kept an absent arc)"})

@@ -72,6 +72,7 @@ class DirectedResult:
     cost: float
     kicks: int
     kept: int
+    reversals: bool = False  # whether the reversal moves ran (``near_symmetric``)
 
 
 def missing_cost(costs: np.ndarray, n: int | None = None) -> float:
@@ -569,7 +570,7 @@ def chained_or3opt(
                     on_improve(best_t, best_cost)
         else:
             search.restore(current_t, current_cost, current_sums)
-    return DirectedResult(best_t, best_cost, kicks, kept)
+    return DirectedResult(best_t, best_cost, kicks, kept, reversals)
 
 
 def bidirectional_route(instance: Instance, deadline: float, seed: int,
