@@ -242,9 +242,12 @@ class Or3opt:
 
     def _best_reversal(self, a: int, pa: int, a1: int, best: float, move):
         """The best 2-opt move through ``a`` if it beats ``best``: remove (r, r⁺) and (b, b⁺), add
-        (r, b) and (r⁺, b⁺), the path r⁺ … b driven backwards. Tried with a as r (its new out-arc
-        (a, b) from its candidates) and with a as r⁺ (its new out-arc (a, b⁺)): a gaining move has
-        one of those two arcs cheaper than the arc it replaces at its tail or head."""
+        (r, b) and (r⁺, b⁺), the path r⁺ … b driven backwards. Tried three ways in, each new arc
+        cheaper than a removed arc it meets: a as r (new out-arc (a, b) against (a, a⁺)), a as r⁺
+        (new out-arc (a, b⁺) against (r, a)) and a as b⁺ (new in-arc (r⁺, a) against (b, a), from
+        the in-candidates). With symmetric costs an improving move passes the first or the last
+        (its two pairs of arcs cannot both lose), so none is missed; with one-way costs the
+        reversed path's own change can decide, and the test is a filter, as LK's is."""
         n, c, pos, t = self.n, self.c, self.pos, self.t
         ca = c[a]
         g0 = ca[a1]
@@ -484,15 +487,22 @@ def matrix_costs(costs: np.ndarray, k: int = CANDIDATES, missing: float = np.inf
     np.fill_diagonal(c, np.inf)
     n = len(c)
     k = max(1, min(k, n - 1))
-    order = np.argsort(c, axis=1, kind="stable")[:, :k]
-    present = np.take_along_axis(c, order, axis=1) < missing
     # rows as lists up to LIST_ROWS_MAX nodes (list reads are the fastest), else views of the
     # matrix: a float object per arc would be 25 M of them at 5,000 nodes
     rows = costs.tolist() if n <= LIST_ROWS_MAX else [memoryview(row) for row in np.ascontiguousarray(costs, np.float64)]
-    into = np.argsort(c, axis=0, kind="stable")[:k, :].T  # per head, its cheapest tails
-    into_present = np.take_along_axis(c.T, into, axis=1) < missing
-    return DirectedCosts(rows, [row[keep].tolist() for row, keep in zip(order, present)], missing,
-                         [row[keep].tolist() for row, keep in zip(into, into_present)])
+    return DirectedCosts(rows, _cheapest(c, k, missing), missing, _cheapest(c.T, k, missing))
+
+
+def _cheapest(c: np.ndarray, k: int, missing: float, rows_at_once: int = 512) -> list[list[int]]:
+    """Per row of ``c`` its ``k`` cheapest columns below ``missing``, cheapest first (ties to the
+    lower index); in blocks of rows, so no n × n index array is made."""
+    out: list[list[int]] = []
+    for lo in range(0, len(c), rows_at_once):
+        block = c[lo : lo + rows_at_once]
+        order = np.argsort(block, axis=1, kind="stable")[:, :k]
+        present = np.take_along_axis(block, order, axis=1) < missing
+        out += [row[keep].tolist() for row, keep in zip(order, present)]
+    return out
 
 
 def arc_costs(n: int, tails: np.ndarray, heads: np.ndarray, costs: np.ndarray, missing: float | None = None,
