@@ -446,3 +446,19 @@ def test_the_neighbour_moves_have_an_off_switch(monkeypatch):
     monkeypatch.setenv("ROUTEC_GTSP_NEAR", "0")
     assert GtspModel(inst).adj is None
     assert GtspModel(inst).sparse_graph
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_neighbour_moves_on_a_directed_part_keep_a_verified_route(closed):
+    """Tests the search end to end on a sparse cluster graph whose moves cost more one way (a
+    directed model: 2-opt's reversals price the turned arcs): the route it returns is one, and no
+    dearer than its cluster-graph start."""
+    from routec.backends.search.gtsp import cluster_cycle
+
+    inst = one_way_dearer(patch_grid(10, 10, 3, seed=2, closed=closed), 2)
+    model = GtspModel(inst)
+    assert model.directed and model.adj is not None
+    start = cluster_cycle(model, time.perf_counter() + 30, 0, lambda: False)
+    found = search_gtsp(inst, FAR, stop=budget(400), seed=0)
+    assert found.route is not None and not evaluator.violations(inst, found.route)
+    assert evaluator.cost(inst, found.route) <= model.tour_cost(start) + 1e-9
