@@ -193,10 +193,12 @@ def _run_on_dask(tasks: list[Task], instances: dict, on_result, progress: NullPr
             raise BackendUnavailable(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
     else:
         # No dashboard; the scheduler's small HTTP server (health, metrics) on a free loopback port,
-        # so that two batches at once do not fight over 8787.
+        # so that two batches at once do not fight over 8787. Logs only at CRITICAL: on Ctrl-C a
+        # worker's heartbeat can meet the closing scheduler and log an ERROR with its traceback
+        # (seen on a loaded machine); a run's own failures come back through its future anyway.
         with _sigint_as(signal.SIG_IGN):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None, silence_logs=logging.ERROR,
+                                   dashboard_address=None, silence_logs=logging.CRITICAL,
                                    scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
         client = Client(cluster)
     pending = as_completed(with_results=True, raise_errors=False)
