@@ -381,9 +381,14 @@ class GtspModel:
         image, and a directed tour can be stuck one missing arc from it: a 5-cluster instance whose
         every random insertion ended there, found by the long property profile)."""
         t, cost = nodes, self.tour_cost(nodes)
+        settled = False  # whether t's members are the best for its order (a re-opt chose them)
         while not stop():
             moved = self.moving(self.two_opt(t, stop), stop, rng, which)
-            moved, new = self.reopt(moved)
+            if settled and np.array_equal(moved, t):  # nothing moved: re-opt would give t back
+                new = cost
+            else:
+                moved, new = self.reopt(moved)
+            settled = True
             # a sparse cluster graph's next round moves only the clusters whose tour neighbours
             # changed (don't-look bits: a whole pass is 1,000 insertions at 1,000 patches)
             which = None if self.adj is None else self._relinked(t, moved)
