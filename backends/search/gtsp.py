@@ -49,6 +49,11 @@ GAIN_EPS = 1e-9
 #: Ruin size: up to this share of the clusters (at least 1, at most MAX_RUIN).
 RUIN_SHARE = 0.3
 MAX_RUIN = 30
+#: On up to SMALL_RUIN_ALL clusters, this share of the ruins may remove up to all but one: a
+#: 6-cluster directed instance (found by the long property profile) had every run of 2-cluster
+#: ruins end 0.3 % above its optimum, one re-linking of three clusters away.
+SMALL_RUIN_ALL = 12
+SMALL_RUIN_SHARE = 0.2
 #: A run ends after this many ruin-and-recreate steps without a new best of the run (× clusters,
 #: at least MIN_STALL); then the search restarts from a new random insertion.
 STALL_PER_CLUSTER = 10
@@ -420,6 +425,8 @@ class GtspModel:
         """Remove k clusters (random, a stretch, or the nearest to a random one); returns (rest, removed)."""
         k = len(nodes)
         top = max(1, min(MAX_RUIN, math.ceil(RUIN_SHARE * k), k - 1))
+        if k <= SMALL_RUIN_ALL and rng.random() < SMALL_RUIN_SHARE:  # now and then re-build most of it
+            top = k - 1
         size = rng.randint(1, top)
         how = rng.random()
         if how < 1 / 3:
