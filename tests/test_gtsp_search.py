@@ -464,17 +464,19 @@ def test_neighbour_moves_on_a_directed_part_keep_a_verified_route(closed):
     assert evaluator.cost(inst, found.route) <= model.tour_cost(start) + 1e-9
 
 
-def test_small_instances_are_now_and_then_rebuilt_from_few_clusters():
-    """Tests the regression the long profile found this session: 7 nodes, one group, closed,
-    directed; with seeds 0 and 1 every run of ruins of at most two clusters ended at 27.419, 0.3 %
-    above the DP's 27.348. Larger ruins on small instances reach the optimum with every seed."""
+@pytest.mark.parametrize("group", [(3, 6), (1, 3)])
+def test_small_instances_are_now_and_then_rebuilt_from_few_clusters(group):
+    """Tests the regressions the long profile found this session: 7 nodes, one group, closed,
+    directed; with some seeds every run ended at 27.419, 0.3 % above the DP's 27.348 (ruins of at
+    most two clusters and restarts by insertion fell back into one basin). Larger ruins and
+    random-order restarts on small instances reach the optimum with every seed."""
     t = np.array([0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 3, 4, 4, 4, 5, 5, 5, 5, 5, 6, 6, 6])
     h = np.array([1, 2, 4, 5, 6, 0, 2, 4, 5, 6, 0, 1, 5, 6, 0, 1, 2, 5, 6, 1, 2, 5, 0, 1, 2, 4, 6, 0, 3, 5])
     c = np.array([6.82798908, 8.2007575, 4.28572904, 7.58705461, 8.78480185, 1.02319922, 8.49768337, 3.93927333,
                   4.79683924, 1.4633457, 6.98426345, 2.91978616, 8.7113915, 2.75374377, 5.61809719, 3.99656221,
                   6.12909492, 1.9663924, 1.80287541, 7.46860386, 7.52223418, 5.66977874, 9.21079677, 2.05775048,
                   8.50901125, 1.68987311, 9.64357721, 6.23692728, 6.06883788, 9.70558763])
-    inst = Instance("random", tuple(f"v{k}" for k in range(7)), True, t, h, c, groups=((3, 6),), group_names=("g0",))
+    inst = Instance("random", tuple(f"v{k}" for k in range(7)), True, t, h, c, groups=(group,), group_names=("g0",))
     _, best, _ = held_karp_groups(inst)
     for seed in range(4):
         found = search_gtsp(inst, FAR, stop=budget(SMALL_BUDGET), seed=seed)

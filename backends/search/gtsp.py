@@ -49,9 +49,10 @@ GAIN_EPS = 1e-9
 #: Ruin size: up to this share of the clusters (at least 1, at most MAX_RUIN).
 RUIN_SHARE = 0.3
 MAX_RUIN = 30
-#: On up to SMALL_RUIN_ALL clusters, this share of the ruins may remove up to all but one: a
-#: 6-cluster directed instance (found by the long property profile) had every run of 2-cluster
-#: ruins end 0.3 % above its optimum, one re-linking of three clusters away.
+#: On up to SMALL_RUIN_ALL clusters, this share of the ruins may remove up to all but one, and half
+#: the restarts begin from a random order instead of random insertion: two 6-cluster directed
+#: instances (found by the long property profile) had every run end 0.3 % above their optimum,
+#: insertion always falling back into the same basin.
 SMALL_RUIN_ALL = 12
 SMALL_RUIN_SHARE = 0.2
 #: A run ends after this many ruin-and-recreate steps without a new best of the run (× clusters,
@@ -547,6 +548,8 @@ def _construct(model: GtspModel, rng: random.Random) -> np.ndarray:
     """A random insertion tour: clusters in random order, each at its cheapest place and member."""
     order = list(range(model.k))
     rng.shuffle(order)
+    if model.k <= SMALL_RUIN_ALL and rng.random() < 0.5:  # small: also a random order, members re-picked
+        return model.reopt(np.asarray([model.members[c][0] for c in order], dtype=np.int64))[0]
     first = model.members[order[0]]
     return model.insert_all(np.asarray([first[rng.randrange(len(first))]], dtype=np.int64), order[1:], rng)
 
