@@ -306,6 +306,18 @@ def directed_problem(n: int, seed: int, **kw) -> routec.Problem:
     return routec.Problem.from_matrix(rng.integers(1, 100, (n, n)).astype(float), **kw)
 
 
+def assert_route_with_ends(problem: routec.Problem, solution, start: int | None, end: int | None):
+    """The solution's route is a route of ``problem`` (the evaluator's rules) from its fixed start to
+    its fixed end; the lowered instance, for further checks."""
+    inst = routec.lower(problem)
+    assert inst.is_feasible([inst.index(v) for v in solution.route])
+    if start is not None:
+        assert solution.route[0] == f"v{start + 1}"
+    if end is not None:
+        assert solution.route[-1] == f"v{end + 1}"
+    return inst
+
+
 @pytest.mark.parametrize("route, start, end", [("closed", None, None), ("closed", 3, None), ("open", None, None),
                                                 ("open", 5, None), ("open", None, 7), ("open", 5, 7)])
 def test_ortools_solves_a_complete_directed_matrix_by_the_directed_search(route, start, end):
@@ -318,12 +330,7 @@ def test_ortools_solves_a_complete_directed_matrix_by_the_directed_search(route,
     solution = routec.solve(problem, backend="ortools", time_limit=1.5)
     assert solution.status == routec.Status.FEASIBLE
     assert solution.info["path"].startswith("directed")
-    inst = routec.lower(problem)
-    assert inst.is_feasible([inst.index(v) for v in solution.route])
-    if start is not None:
-        assert solution.route[0] == f"v{start + 1}"
-    if end is not None:
-        assert solution.route[-1] == f"v{end + 1}"
+    inst = assert_route_with_ends(problem, solution, start, end)
     reduced = prepare(inst, "ortools").reduced  # what the backend sees: open routes closed through a dummy
     assert solution.cost <= reduced.cost(nearest_neighbour_route(reduced)) + 1e-9
     assert solution.info["reversals"] is False  # uniform random costs: reverse arcs unrelated
@@ -341,12 +348,7 @@ def test_near_symmetric_costs_take_reversals_and_keep_fixed_ends(route, start, e
     problem = routec.Problem.from_matrix(np.rint(m) + 1, route=route, start=start, end=end)
     solution = routec.solve(problem, backend="ortools", time_limit=1.5)
     assert solution.status == routec.Status.FEASIBLE and solution.info["reversals"] is True
-    inst = routec.lower(problem)
-    assert inst.is_feasible([inst.index(v) for v in solution.route])
-    if start is not None:
-        assert solution.route[0] == f"v{start + 1}"
-    if end is not None:
-        assert solution.route[-1] == f"v{end + 1}"
+    assert_route_with_ends(problem, solution, start, end)
 
 
 def test_only_dense_directed_instances_take_the_directed_path():

@@ -55,6 +55,7 @@ MAX_RUIN = 30
 #: insertion always falling back into the same basin.
 SMALL_RUIN_ALL = 12
 SMALL_RUIN_SHARE = 0.2
+SMALL_RANDOM_ORDER_SHARE = 0.5
 #: A run ends after this many ruin-and-recreate steps without a new best of the run (× clusters,
 #: at least MIN_STALL); then the search restarts from a new random insertion.
 STALL_PER_CLUSTER = 10
@@ -208,19 +209,20 @@ class GtspModel:
         m = self.members[cluster]
         if len(nodes) == 0:
             return 0, int(m[0]), 0.0
-        c = self.c
+        edges, delta = self._insertion_costs(nodes, cluster)
+        i, j = divmod(int(np.argmin(delta)), len(m))
+        return int(edges[i]), int(m[j]), float(delta[i, j])
+
+    def _insertion_costs(self, nodes: np.ndarray, cluster: int) -> tuple[np.ndarray, np.ndarray]:
+        """(edge positions, their added cost per member of ``cluster``): the neighbour places on a
+        sparse cluster graph (``_near_edges``), else every edge of the tour."""
+        c, m = self.c, self.members[cluster]
         edges = self._near_edges(nodes, cluster)
-        if edges is not None:
-            a, b = nodes[edges], nodes[(edges + 1) % len(nodes)]
-            delta = c[a[:, None], m[None, :]] + c[m[None, :], b[:, None]] - c[a, b][:, None]
-            i, j = divmod(int(np.argmin(delta)), len(m))
-            return int(edges[i]), int(m[j]), float(delta[i, j])
-        nxt = np.concatenate((nodes[1:], nodes[:1]))
-        base = c[nodes, nxt] if len(nodes) > 1 else np.zeros(1)
-        delta = c[nodes[:, None], m[None, :]] + c[m[None, :], nxt[:, None]] - base[:, None]
-        flat = int(np.argmin(delta))
-        i, j = divmod(flat, len(m))
-        return i, int(m[j]), float(delta[i, j])
+        if edges is None:
+            edges = np.arange(len(nodes))
+        a, b = nodes[edges], nodes[(edges + 1) % len(nodes)]
+        base = c[a, b] if len(nodes) > 1 else np.zeros(1)  # one node: no edge to break
+        return edges, c[a[:, None], m[None, :]] + c[m[None, :], b[:, None]] - base[:, None]
 
     def _near_edges(self, nodes: np.ndarray, cluster: int) -> np.ndarray | None:
         """On a sparse cluster graph, the tour edges (by position) with an end in a cluster joined to
@@ -248,17 +250,11 @@ class GtspModel:
         return np.asarray(out, dtype=np.int64)
 
     def _noisy_insertion(self, nodes: np.ndarray, cluster: int, rng: random.Random, noise: float) -> tuple[int, int]:
-        m = self.members[cluster]
-        c = self.c
-        edges = self._near_edges(nodes, cluster)
-        if edges is None:
-            edges = np.arange(len(nodes))
-        a, b = nodes[edges], nodes[(edges + 1) % len(nodes)]
-        delta = c[a[:, None], m[None, :]] + c[m[None, :], b[:, None]] - c[a, b][:, None]
+        edges, delta = self._insertion_costs(nodes, cluster)
         gen = np.random.default_rng(rng.getrandbits(32))
         delta = delta * (1.0 + noise * gen.random(delta.shape))
-        i, j = divmod(int(np.argmin(delta)), len(m))
-        return int(edges[i]), int(m[j])
+        i, j = divmod(int(np.argmin(delta)), len(self.members[cluster]))
+        return int(edges[i]), int(self.members[cluster][j])
 
     # ------------------------------------------------------------------ local search
     def two_opt(self, nodes: np.ndarray, stop: Callable[[], bool]) -> np.ndarray:
@@ -545,10 +541,11 @@ def cluster_cycle(model: GtspModel, deadline: float, seed: int, stop: Callable[[
 
 
 def _construct(model: GtspModel, rng: random.Random) -> np.ndarray:
-    """A random insertion tour: clusters in random order, each at its cheapest place and member."""
+    """A random insertion tour: clusters in random order, each at its cheapest place and member; on
+    a small instance now and then the random order itself, its members re-picked (SMALL_RUIN_ALL)."""
     order = list(range(model.k))
     rng.shuffle(order)
-    if model.k <= SMALL_RUIN_ALL and rng.random() < 0.5:  # small: also a random order, members re-picked
+    if model.k <= SMALL_RUIN_ALL and rng.random() < SMALL_RANDOM_ORDER_SHARE:  # members re-picked
         return model.reopt(np.asarray([model.members[c][0] for c in order], dtype=np.int64))[0]
     first = model.members[order[0]]
     return model.insert_all(np.asarray([first[rng.randrange(len(first))]], dtype=np.int64), order[1:], rng)
