@@ -481,3 +481,98 @@ def test_small_instances_are_now_and_then_rebuilt_from_few_clusters(group):
     for seed in range(4):
         found = search_gtsp(inst, FAR, stop=budget(SMALL_BUDGET), seed=seed)
         assert found.route is not None and same_cost(evaluator.cost(inst, found.route), best), seed
+
+
+def changed_near(model: GtspModel, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(ref, nodes): a re-opted tour of random order, and it after one random 2-opt reversal or one
+    cluster moved elsewhere — what a ruin-and-recreate step hands the windowed re-opt."""
+    rng = np.random.default_rng(seed)
+    ref, _ = model.reopt(np.asarray([model.members[c][0] for c in rng.permutation(model.k)], dtype=np.int64))
+    nodes = ref.copy()
+    i, j = sorted(rng.choice(np.arange(1, model.k), 2, replace=False).tolist())
+    if rng.random() < 0.5:
+        nodes[i : j + 1] = nodes[i : j + 1][::-1]
+    else:
+        nodes = np.insert(np.delete(nodes, i), j - 1, model.members[model.cluster_of[nodes[i]]][-1])
+    return ref, nodes
+
+
+@given(st.integers(0, 10_000), st.booleans())
+def test_windowed_reopt_repicks_each_window_best_between_its_fixed_neighbours(seed, directed):
+    """Tests ``reopt_near`` on a sparse cluster graph: its windows are disjoint stretches with a
+    fixed neighbour on each side that hold every position within WINDOW_MARGIN of a cluster whose
+    tour neighbours changed; only their members change, each window's are the cheapest of all
+    member choices between its fixed neighbours (brute force), and the tour never gets dearer."""
+    from routec.backends.search import gtsp
+
+    inst = patch_grid(8, 8, 2, seed=seed % 50)
+    if directed:
+        inst = one_way_dearer(inst, seed)
+    model = GtspModel(inst)
+    assert model.adj is not None
+    ref, nodes = changed_near(model, seed)
+    k, margin = model.k, 1
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(gtsp, "WINDOW_MARGIN", margin)
+        windows = model._windows(nodes, ref)
+        out, cost = model.reopt_near(nodes, ref)
+    if windows is None:  # a directed reversal of most of the tour relinks most of it: all re-picked
+        assert directed and np.array_equal(out, model.reopt(nodes)[0])
+        return
+    covered = np.zeros(k, bool)
+    for lo, width in windows:
+        pos = (lo + np.arange(width)) % k
+        assert not covered[pos].any()
+        covered[pos] = True
+    for lo, width in windows:  # each stretch ends at positions no window holds
+        assert not covered[(lo - 1) % k] and not covered[(lo + width) % k]
+    at = np.empty(k, dtype=np.int64)
+    at[model.cluster_of[nodes]] = np.arange(k)
+    for p in at[model._relinked(ref, nodes)]:
+        assert covered[(p + np.arange(-margin, margin + 1)) % k].all()
+    assert np.array_equal(model.cluster_of[out], model.cluster_of[nodes])
+    assert np.array_equal(out[~covered], nodes[~covered])
+    assert cost == pytest.approx(model.tour_cost(out)) and cost <= model.tour_cost(nodes) + 1e-9
+    c = model.c
+    for lo, width in windows:
+        if width > 10:  # brute force: 2 ** width choices (a directed reversal relinks its whole stretch)
+            continue
+        pos = (lo + np.arange(width)) % k
+        ends = nodes[(lo - 1) % k], nodes[(lo + width) % k]
+        choices = itertools.product(*(model.members[cl] for cl in model.cluster_of[nodes[pos]]))
+        best = min(window_cost(c, ends, choice) for choice in choices)
+        assert window_cost(c, ends, out[pos]) == pytest.approx(best, abs=1e-9)
+
+
+def window_cost(c, ends, choice) -> float:
+    """The cost of the path ends[0] → choice … → ends[1]."""
+    return sum(c[a, b] for a, b in itertools.pairwise([ends[0], *choice, ends[1]]))
+
+
+def test_windowed_reopt_falls_back_to_the_whole_layered_path(monkeypatch):
+    """Tests when ``reopt_near`` re-picks every member: without a reference tour, when the change
+    touches most of the tour, on a dense cluster graph, and with ``ROUTEC_GTSP_WINDOW=0``."""
+    inst = patch_grid(12, 12, 2, seed=3)
+    model = GtspModel(inst)
+    ref, nodes = changed_near(model, 3)
+    full, full_cost = model.reopt(nodes)
+    assert model._windows(nodes, ref) is not None
+    shuffled = nodes[np.random.default_rng(0).permutation(model.k)]
+    assert model._windows(shuffled, ref) is None
+    out, cost = model.reopt_near(nodes, None)
+    assert np.array_equal(out, full) and cost == pytest.approx(full_cost)
+    dense = GtspModel(inst)
+    dense.adj = None
+    assert dense._windows(nodes, ref) is None
+    monkeypatch.setenv("ROUTEC_GTSP_WINDOW", "0")
+    assert model._windows(nodes, ref) is None
+
+
+def test_the_acceptance_threshold_falls_with_the_time_left():
+    """Tests ``_time_left``: the share of the search's time to come (0 past the deadline, 1 without one)."""
+    from routec.backends.search.gtsp import _time_left
+
+    now = time.perf_counter()
+    assert _time_left(now - 10.0, now + 10.0) == pytest.approx(0.5, abs=0.01)
+    assert _time_left(now - 10.0, now - 1.0) == 0.0
+    assert _time_left(now, float("inf")) == 1.0

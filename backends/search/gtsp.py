@@ -13,14 +13,16 @@ the clusters* and re-pick every member optimally for an order, which is cheap:
 - **2-opt** on the chosen nodes (the whole delta matrix at once; the reversal's cost when directed);
 - **ruin and recreate**: remove k clusters (at random, a stretch, or the ones nearest a random one)
   and re-insert them in random order; the result is accepted when below a threshold that shrinks
-  to zero over a run; **restarts** from a fresh random insertion when a run stalls, to the deadline.
+  to zero over a run and over the time limit; **restarts** from a fresh random insertion when a run
+  stalls, to the deadline.
 
 On a sparse cluster graph (a meshed part: each patch joined to its few neighbours, 50+ clusters)
 the search starts from a Hamiltonian cycle of that graph (``cluster_cycle``) and prices only
 neighbour moves: a cluster's places are the edges with an end in a cluster joined to it, 2-opt's
 pairs those whose new edge joins two joined clusters — every move without a missing arc is among
 them — and after the first round of an ``improve`` only the clusters whose tour neighbours changed
-move again. At 1,000 patches × 6 poses that is ~30× more ruin-and-recreate steps a second.
+move again, and re-opt re-picks only the members near them (``reopt_near``). At 1,000 patches × 6
+poses that is ~50× more ruin-and-recreate steps a second.
 
 Every rule of a groups instance becomes the one model: a cluster per group and one per node in no
 group; a fixed start or end narrows its cluster to that node; an open route gets a dummy cluster
@@ -75,9 +77,19 @@ CLUSTER_START_ENV = "ROUTEC_CLUSTER_START"
 #: ``ROUTEC_GTSP_NEAR=0``: on a sparse cluster graph, price every place and every pair of edges as
 #: on a dense one (the benchmarks' same-run anchor for the neighbour-list moves).
 NEAR_MOVES_ENV = "ROUTEC_GTSP_NEAR"
+#: On a sparse cluster graph a re-opt after a few moves re-picks only the members within
+#: WINDOW_MARGIN positions of a cluster whose tour neighbours changed (``reopt_near``), unless
+#: that covers more than WINDOW_SHARE of the tour; ``ROUTEC_GTSP_WINDOW=0`` re-picks them all.
+WINDOW_MARGIN = 8
+WINDOW_SHARE = 0.5
+WINDOW_ENV = "ROUTEC_GTSP_WINDOW"
 #: Threshold acceptance: a worse tour is accepted while below best_of_run · (1 + τ), τ falling
-#: linearly from START_THRESHOLD to 0 over the steps of a run without improvement.
+#: linearly to 0 over the steps of a run without improvement, and over the search's time: from
+#: START_THRESHOLD on up to THRESHOLD_CLUSTERS clusters, in proportion to 1 / clusters above (a
+#: share of the tour is ~ that many moves: at 1,000 patches 1 % let the search wander 10 moves'
+#: worth above its best and every run ended at its time limit, not its schedule's end).
 START_THRESHOLD = 0.01
+THRESHOLD_CLUSTERS = 50
 
 
 @dataclass(frozen=True)
@@ -202,6 +214,57 @@ class GtspModel:
         for i in range(1, k):
             out[i] = self.members[order[i]][picks[i - 1]]
         return out, float(close[a, last])
+
+    def reopt_near(self, nodes: np.ndarray, ref: np.ndarray | None) -> tuple[np.ndarray, float]:
+        """``reopt`` where the cluster order changed since ``ref`` (a tour whose members a re-opt
+        chose): only the members within WINDOW_MARGIN positions of a cluster whose tour neighbours
+        differ from ``ref``'s are re-picked, each window between its two fixed neighbours; the whole
+        layered shortest path when there is no ``ref`` or the windows would cover much of the tour."""
+        windows = None if ref is None else self._windows(nodes, ref)
+        if windows is None:
+            return self.reopt(nodes)
+        out = nodes.copy()
+        for lo, width in windows:
+            self._repick(out, lo, width)
+        return out, self.tour_cost(out)
+
+    def _windows(self, nodes: np.ndarray, ref: np.ndarray) -> list[tuple[int, int]] | None:
+        """(first position, width) of each stretch to re-pick (cyclic, disjoint, each with a fixed
+        neighbour on both sides), or None for the whole tour."""
+        k = len(nodes)
+        if self.adj is None or len(ref) != k or k != self.k or os.environ.get(WINDOW_ENV, "1") == "0":
+            return None
+        at = np.empty(self.k, dtype=np.int64)
+        at[self.cluster_of[nodes]] = np.arange(k)
+        changed = at[self._relinked(ref, nodes)]
+        mark = np.zeros(k, bool)
+        if len(changed):
+            mark[(changed[:, None] + np.arange(-WINDOW_MARGIN, WINDOW_MARGIN + 1)).ravel() % k] = True
+        if mark.sum() > WINDOW_SHARE * k:
+            return None
+        r = int(np.argmin(mark))  # a fixed position: no stretch wraps past it
+        edges = np.diff(np.r_[0, np.roll(mark, -r).astype(np.int8), 0])
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        return [((int(a) + r) % k, int(b - a)) for a, b in zip(starts, ends)]
+
+    def _repick(self, t: np.ndarray, lo: int, width: int) -> None:
+        """Re-pick, in place, the best members at positions lo … lo + width − 1 (cyclic) between
+        the fixed t[lo − 1] and t[lo + width]: a shortest path through those layers."""
+        k = len(t)
+        pos = (lo + np.arange(width)) % k
+        order = self.cluster_of[t[pos]]
+        dist = np.asarray(self.c[t[(lo - 1) % k], self.members[order[0]]], float)
+        backs = []
+        for i in range(1, width):
+            tot = dist[:, None] + self.block(int(order[i - 1]), int(order[i]))
+            backs.append(tot.argmin(axis=0))
+            dist = tot.min(axis=0)
+        dist = dist + self.c[self.members[order[-1]], t[(lo + width) % k]]
+        picks = [int(np.argmin(dist))]
+        for arg in reversed(backs):
+            picks.append(int(arg[picks[-1]]))
+        picks.reverse()
+        t[pos] = [self.members[c][p] for c, p in zip(order.tolist(), picks)]
 
     # ------------------------------------------------------------------ insertion
     def best_insertion(self, nodes: np.ndarray, cluster: int) -> tuple[int, int, float]:
@@ -377,11 +440,12 @@ class GtspModel:
         return t
 
     def improve(self, nodes: np.ndarray, stop: Callable[[], bool], rng: random.Random,
-                which: list[int] | None = None) -> tuple[np.ndarray, float]:
+                which: list[int] | None = None, base: np.ndarray | None = None) -> tuple[np.ndarray, float]:
         """2-opt, moving and re-opt until none of them gains; on a directed model the cluster order
         is also tried the other way round (no 2-opt or one-cluster move reaches a tour's mirror
         image, and a directed tour can be stuck one missing arc from it: a 5-cluster instance whose
-        every random insertion ended there, found by the long property profile)."""
+        every random insertion ended there, found by the long property profile). ``base``: a
+        re-opted tour that ``nodes`` was made from by a few changes (``reopt_near``)."""
         t, cost = nodes, self.tour_cost(nodes)
         settled = False  # whether t's members are the best for its order (a re-opt chose them)
         while not stop():
@@ -389,7 +453,7 @@ class GtspModel:
             if settled and np.array_equal(moved, t):  # nothing moved: re-opt would give t back
                 new = cost
             else:
-                moved, new = self.reopt(moved)
+                moved, new = self.reopt_near(moved, t if settled else base)
             settled = True
             # a sparse cluster graph's next round moves only the clusters whose tour neighbours
             # changed (don't-look bits: a whole pass is 1,000 insertions at 1,000 patches)
@@ -461,6 +525,7 @@ def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None
     def over() -> bool:
         return time.perf_counter() >= deadline or asked()
 
+    began = time.perf_counter()
     model = GtspModel(inst)
     rng = random.Random(seed)
     if model.k == 1:  # closed, one cluster: one inspected node, no moves
@@ -472,6 +537,7 @@ def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None
     if start is not None:
         best, best_cost = model.improve(start, over, rng)
     iterations = restarts = 0
+    tau = START_THRESHOLD * min(1.0, THRESHOLD_CLUSTERS / model.k)
     while not over():
         if restarts == 0 and best is not None:  # the first run starts from the given route
             cur, cur_cost = best, best_cost
@@ -489,8 +555,8 @@ def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None
             rest, removed = model.ruin(cur, rng)
             rng.shuffle(removed)
             noise = 0.1 if rng.random() < 0.3 else 0.0
-            new, new_cost = model.improve(model.insert_all(rest, removed, rng, noise), over, rng, removed)
-            threshold = START_THRESHOLD * (1.0 - stall / stall_limit) * abs(run_cost)
+            new, new_cost = model.improve(model.insert_all(rest, removed, rng, noise), over, rng, removed, cur)
+            threshold = tau * min(1.0 - stall / stall_limit, _time_left(began, deadline)) * abs(run_cost)
             if new_cost < run_cost - model.eps:
                 run_best, run_cost, stall = new, new_cost, 0
                 cur, cur_cost = new, new_cost
@@ -498,9 +564,20 @@ def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None
                 cur, cur_cost = new, new_cost
             if run_cost < best_cost - model.eps:
                 best, best_cost = run_best, run_cost
+    if best is not None and model.adj is not None:  # the windowed re-opts may have left better members
+        again, again_cost = model.reopt(best)
+        if again_cost < best_cost - model.eps:
+            best, best_cost = again, again_cost
     if best is None or best_cost >= model.big:
         return GtspResult(None, best_cost, iterations, restarts)
     return GtspResult(_route_of(model, best), best_cost, iterations, restarts)
+
+
+def _time_left(began: float, deadline: float) -> float:
+    """The share of the search's time still to come (1 without a finite deadline)."""
+    if not math.isfinite(deadline) or deadline <= began:
+        return 1.0
+    return max(0.0, (deadline - time.perf_counter()) / (deadline - began))
 
 
 def sparse_clusters(model: GtspModel) -> bool:
