@@ -561,11 +561,11 @@ def test_windowed_reopt_falls_back_to_the_whole_layered_path(monkeypatch):
     assert model._windows(shuffled, ref) is None
     out, cost = model.reopt_near(nodes, None)
     assert np.array_equal(out, full) and cost == pytest.approx(full_cost)
-    dense = GtspModel(inst)
-    dense.adj = None
-    assert dense._windows(nodes, ref) is None
+    monkeypatch.setenv("ROUTEC_GTSP_NEAR", "0")  # prices every move as on a dense cluster graph
+    assert GtspModel(inst)._windows(nodes, ref) is None
+    monkeypatch.setenv("ROUTEC_GTSP_NEAR", "1")
     monkeypatch.setenv("ROUTEC_GTSP_WINDOW", "0")
-    assert model._windows(nodes, ref) is None
+    assert GtspModel(inst)._windows(nodes, ref) is None
 
 
 def test_the_acceptance_threshold_falls_with_the_time_left():

@@ -144,6 +144,8 @@ class GtspModel:
         if self.sparse_graph and os.environ.get(NEAR_MOVES_ENV, "1") != "0":
             self.adj = [np.flatnonzero(row) for row in joined]
             self._pairs = np.nonzero(np.triu(joined | joined.T, 1))  # each joined pair once
+        #: whether re-opts after a few moves re-pick only the members near them (``reopt_near``)
+        self.windowed = self.adj is not None and os.environ.get(WINDOW_ENV, "1") != "0"
 
     def _arcs(self, inst: Instance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every arc of the model: the instance's, and the dummy's links of an open route (cost 0)."""
@@ -232,7 +234,7 @@ class GtspModel:
         """(first position, width) of each stretch to re-pick (cyclic, disjoint, each with a fixed
         neighbour on both sides), or None for the whole tour."""
         k = len(nodes)
-        if self.adj is None or len(ref) != k or k != self.k or os.environ.get(WINDOW_ENV, "1") == "0":
+        if not self.windowed or len(ref) != k or k != self.k:
             return None
         at = np.empty(self.k, dtype=np.int64)
         at[self.cluster_of[nodes]] = np.arange(k)
@@ -564,7 +566,7 @@ def search_gtsp(inst: Instance, deadline: float, stop: Callable[[], bool] | None
                 cur, cur_cost = new, new_cost
             if run_cost < best_cost - model.eps:
                 best, best_cost = run_best, run_cost
-    if best is not None and model.adj is not None:  # the windowed re-opts may have left better members
+    if best is not None and model.windowed:  # the windowed re-opts may have left better members
         again, again_cost = model.reopt(best)
         if again_cost < best_cost - model.eps:
             best, best_cost = again, again_cost
