@@ -29,8 +29,7 @@ class SparseCosts:
 
     def __getitem__(self, index):
         i, j = index
-        i, j = np.broadcast_arrays(np.asarray(i, np.int64), np.asarray(j, np.int64))
-        query = i * self.size + j
+        query = np.asarray(i, np.int64) * self.size + np.asarray(j, np.int64)  # broadcasts as c[i, j] would
         if len(self.keys) == 0:
             out = np.full(query.shape, self.missing)
         else:
