@@ -22,7 +22,7 @@ neighbour moves: a cluster's places are the edges with an end in a cluster joine
 pairs those whose new edge joins two joined clusters — every move without a missing arc is among
 them — and after the first round of an ``improve`` only the clusters whose tour neighbours changed
 move again, and re-opt re-picks only the members near them (``reopt_near``). At 1,000 patches × 6
-poses that is ~50× more ruin-and-recreate steps a second.
+poses that is ~90× more ruin-and-recreate steps a second (ico4: 1,390 against 15 in 20 s).
 
 Every rule of a groups instance becomes the one model: a cluster per group and one per node in no
 group; a fixed start or end narrows its cluster to that node; an open route gets a dummy cluster
@@ -143,6 +143,7 @@ class GtspModel:
         self.adj: list[np.ndarray] | None = None
         if self.sparse_graph and os.environ.get(NEAR_MOVES_ENV, "1") != "0":
             self.adj = [np.flatnonzero(row) for row in joined]
+            self._joined = joined  # cluster × cluster: an arc either way (else every member arc is missing)
             self._pairs = np.nonzero(np.triu(joined | joined.T, 1))  # each joined pair once
         #: whether re-opts after a few moves re-pick only the members near them (``reopt_near``)
         self.windowed = self.adj is not None and os.environ.get(WINDOW_ENV, "1") != "0"
@@ -369,7 +370,7 @@ class GtspModel:
             i, j = i[keep], j[keep]
             nxt = np.roll(t, -1)
             out = self.c[t, nxt]
-            delta = self.c[t[i], t[j]] + self.c[nxt[i], nxt[j]] - out[i] - out[j]
+            delta = self._joined_costs(t[i], t[j]) + self._joined_costs(nxt[i], nxt[j]) - out[i] - out[j]
             if self.directed:  # reversing t[i+1..j] turns its inner arcs round
                 pre = np.r_[0.0, np.cumsum(self.c[nxt, t] - out)]
                 delta = delta + pre[j] - pre[i + 1]
@@ -381,6 +382,15 @@ class GtspModel:
             a, b = int(i[best]), int(j[best])
             t[a + 1 : b + 1] = t[a + 1 : b + 1][::-1].copy()
         return t
+
+    def _joined_costs(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """c[a, b] for node arrays of a sparse cluster graph: most pairs lie in clusters with no arc
+        between them, so only the others are looked up (the sparse lookup is the search's cost)."""
+        out = np.full(len(a), self.big)
+        on = self._joined[self.cluster_of[a], self.cluster_of[b]]
+        if on.any():
+            out[on] = self.c[a[on], b[on]]
+        return out
 
     def moving(self, nodes: np.ndarray, stop: Callable[[], bool], rng: random.Random,
                which: list[int] | None = None) -> np.ndarray:
