@@ -57,6 +57,24 @@ def test_penalty_bound_separates_every_infeasible_state_from_every_route(inst):
         assert min(infeasible) >= strength - 1e-9 * max(1.0, strength)
 
 
+def test_a_state_whose_energy_sums_a_hair_below_the_penalty_is_not_a_route():
+    """Tests the regression the conformance suite found: an open 3-node instance with one group,
+    brought to a 4-node tour by Noon–Bean; the order (3, 0, 2, 1) breaks one forbidden step, so
+    its energy is A, but the float sum of its terms came to A − 3e-14 and ``evaluate`` read it as
+    feasible (energy < A)."""
+    from routec.compiler.plan import Plan
+    from routec.compiler.reductions.noon_bean import NoonBean
+
+    inst = Instance("random", ("v0", "v1", "v2"), False, np.array([0, 1, 2, 2]), np.array([2, 2, 0, 1]),
+                    np.array([0.16527636, 8.13270239, 0.16527636, 8.13270239]), groups=((0, 2),),
+                    group_names=("g0",))
+    reduced, _ = NoonBean().apply(inst)
+    plan = Plan(routes=((3, 0, 2, 1),))
+    assert reduced.violations(plan)
+    got = BqmBackend().evaluate(compile_bqm(reduced), plan)
+    assert not got.feasible and got.objective == pytest.approx(penalty_strength(reduced))
+
+
 @given(instances(max_n=4))
 def test_exact_bqm_matches_the_reference_optimum(inst):
     """Tests that bqm:exact proves the reference optimum (ground energy = optimum) or the same infeasibility."""

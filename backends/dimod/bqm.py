@@ -196,15 +196,18 @@ class BqmBackend(Backend):
     def evaluate(self, model, answer) -> Evaluation:
         """The BQM's energy of the route's assignment; ``model`` = (bqm, encoding, strength).
 
-        A BQM has no constraints: a state is feasible for it when its energy is below the penalty
-        strength A, which the proven bound puts above every route's cost (position_encoding.py).
+        A BQM has no constraints: a state is feasible for it when its energy is below A − ½. The
+        proven bound (position_encoding.py) puts every route at ≤ U = A − 1 and every other state at
+        ≥ A; the float sum of the terms may land a hair to either side of those (a 4-node state
+        breaking one forbidden step summed to A − 3e-14 < A, found by the conformance suite), so the
+        test sits in the middle of the gap, not at its edge.
         """
         bqm, enc, strength = model
         sample = enc.encode(list(answer.routes[0]))
         if sample is None:
             return Evaluation(None, False)
         energy = float(bqm.energy(sample))
-        return Evaluation(energy, energy < strength)
+        return Evaluation(energy, energy < strength - 0.5)
 
     def export(self, instance: Instance, path: str) -> dict[str, int]:
         """Write dimod's BQM file (``BinaryQuadraticModel.from_file`` reads it back)."""
