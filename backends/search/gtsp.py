@@ -237,9 +237,7 @@ class GtspModel:
         k = len(nodes)
         if not self.windowed or len(ref) != k or k != self.k:
             return None
-        at = np.empty(self.k, dtype=np.int64)
-        at[self.cluster_of[nodes]] = np.arange(k)
-        changed = at[self._relinked(ref, nodes)]
+        changed = self._positions(nodes)[self._relinked(ref, nodes)]
         mark = np.zeros(k, bool)
         if len(changed):
             mark[(changed[:, None] + np.arange(-WINDOW_MARGIN, WINDOW_MARGIN + 1)).ravel() % k] = True
@@ -249,6 +247,12 @@ class GtspModel:
         edges = np.diff(np.r_[0, np.roll(mark, -r).astype(np.int8), 0])
         starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
         return [((int(a) + r) % k, int(b - a)) for a, b in zip(starts, ends)]
+
+    def _positions(self, nodes: np.ndarray) -> np.ndarray:
+        """Each cluster's position in the tour ``nodes`` (−1 for a cluster not in it)."""
+        at = np.full(self.k, -1, dtype=np.int64)
+        at[self.cluster_of[nodes]] = np.arange(len(nodes))
+        return at
 
     def _repick(self, t: np.ndarray, lo: int, width: int) -> None:
         """Re-pick, in place, the best members at positions lo … lo + width − 1 (cyclic) between
@@ -297,9 +301,7 @@ class GtspModel:
         (then None, as on a dense graph: price every edge)."""
         if self.adj is None or len(nodes) < 3:
             return None
-        at = np.full(self.k, -1, dtype=np.int64)
-        at[self.cluster_of[nodes]] = np.arange(len(nodes))
-        p = at[self.adj[cluster]]
+        p = self._positions(nodes)[self.adj[cluster]]
         p = p[p >= 0]
         return np.unique(np.concatenate((p, (p - 1) % len(nodes)))) if len(p) else None
 
@@ -357,8 +359,7 @@ class GtspModel:
         k = len(t)
         cu, cv = self._pairs
         while not stop():
-            at = np.empty(self.k, dtype=np.int64)
-            at[self.cluster_of[t]] = np.arange(k)
+            at = self._positions(t)
             pu, pv = at[cu], at[cv]
             lo, hi = np.minimum(pu, pv), np.maximum(pu, pv)
             # the pair as the first new edge (t[i], t[j]), or as the second (t[i+1], t[j+1]) —
