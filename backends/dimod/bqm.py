@@ -34,6 +34,7 @@ from routec.compiler.solution import RawResult, Status
 
 from .annealing import AnnealSettings, anneal, annealing_info, remaining
 from .position_encoding import (
+    PENALTY_MARGIN,
     PositionEncoding,
     Terms,
     enumeration_refusal,
@@ -207,7 +208,7 @@ class BqmBackend(Backend):
         if sample is None:
             return Evaluation(None, False)
         energy = float(bqm.energy(sample))
-        return Evaluation(energy, energy < strength - 0.5)
+        return Evaluation(energy, energy < strength - PENALTY_MARGIN / 2)
 
     def export(self, instance: Instance, path: str) -> dict[str, int]:
         """Write dimod's BQM file (``BinaryQuadraticModel.from_file`` reads it back)."""

@@ -216,6 +216,10 @@ def route_cost_upper_bound(inst: Instance) -> float:
     return float(min(out_max.sum(), in_max.sum()))
 
 
+#: A's margin above U: every route's energy is ≤ A − PENALTY_MARGIN, every other state's ≥ A.
+PENALTY_MARGIN = 1.0
+
+
 def penalty_strength(inst: Instance) -> float:
     """A = U + 1: the weight of every penalty (BQM) and the Lagrange multiplier of ``cqm_to_bqm``.
 
@@ -227,7 +231,7 @@ def penalty_strength(inst: Instance) -> float:
     energy is ≥ A = U + 1 > U ≥ every feasible energy. The margin of 1 (not a factor) keeps the
     separation clear of float rounding on any cost scale.
     """
-    return route_cost_upper_bound(inst) + 1.0
+    return route_cost_upper_bound(inst) + PENALTY_MARGIN
 
 
 def enumeration_refusal(spec: str, instance: Instance, max_variables: int) -> str | None:
