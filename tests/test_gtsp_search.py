@@ -190,11 +190,21 @@ def test_the_routing_model_searches_when_the_gtsp_search_finds_no_route(monkeypa
     assert order is not None and not evaluator.violations(inst, order)
 
 
-@given(grouped())
-def test_sparse_costs_read_as_the_dense_matrix(inst):
-    """Tests that the model over sparse costs (costs.py: large instances) sees every cost, nearness
-    and direction exactly as the dense one does."""
-    dense, sparse = GtspModel(inst, sparse=False), GtspModel(inst, sparse=True)
+@pytest.mark.parametrize("store", ["BlockCosts", "SparseCosts"])
+@given(inst=grouped())
+def test_sparse_costs_read_as_the_dense_matrix(store, inst):
+    """Tests that the model over either sparse store (costs.py: large instances; the sorted keys
+    when the blocks would not fit their budget) sees every cost, nearness and direction exactly as
+    the dense one does."""
+    from routec.backends.search import costs
+
+    dense = GtspModel(inst, sparse=False)
+    with pytest.MonkeyPatch.context() as patch:
+        if store == "SparseCosts":
+            patch.setattr(costs, "BLOCK_FLOOR", 0)
+            patch.setattr(costs, "BLOCKS_PER_ARC", 0)
+        sparse = GtspModel(inst, sparse=True)
+    assert type(sparse.c).__name__ == store
     size = dense.c.shape[0]
     i, j = np.meshgrid(np.arange(size), np.arange(size), indexing="ij")
     assert np.array_equal(sparse.c[i, j], dense.c)

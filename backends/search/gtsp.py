@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from routec.compiler.instance import DENSE_NODE_LIMIT, Instance
 
-from .costs import SparseCosts
+from .costs import block_costs
 
 #: A move must gain more than this share of the mean arc cost: no cycling on float noise.
 GAIN_EPS = 1e-9
@@ -120,10 +120,6 @@ class GtspModel:
         if not inst.closed:
             self.dummy = n
             clusters.append([n])
-        self.sparse = size > DENSE_NODES if sparse is None else sparse
-        t, h, cost = self._arcs(inst)
-        self.c = SparseCosts(size, t, h, cost, self.big) if self.sparse else _dense(size, t, h, cost, self.big)
-        self.directed = not np.array_equal(self.c[h, t], self.c[t, h])  # the dummy's links may be one-way (fixed ends)
         self.members = [np.asarray(cl, dtype=np.int64) for cl in clusters]
         self.sizes = np.array([len(cl) for cl in clusters])
         # members padded to the largest cluster's size with repeats of the first (harmless duplicates)
@@ -131,6 +127,15 @@ class GtspModel:
         self.cluster_of = np.full(size, -1, dtype=np.int64)
         for ci, cl in enumerate(self.members):
             self.cluster_of[cl] = ci
+        self.sparse = size > DENSE_NODES if sparse is None else sparse
+        t, h, cost = self._arcs(inst)
+        if self.sparse:  # the blocks' parts: the clusters, and alone each node a fixed end ruled out
+            part = self.cluster_of.copy()
+            part[part < 0] = self.k + np.arange(int((part < 0).sum()))
+            self.c = block_costs(size, t, h, cost, self.big, part)
+        else:
+            self.c = _dense(size, t, h, cost, self.big)
+        self.directed = not np.array_equal(self.c[h, t], self.c[t, h])  # the dummy's links may be one-way (fixed ends)
         self.closed, self.start = inst.closed, inst.start
         self._blocks: dict[tuple[int, int], np.ndarray] = {}
         self.near = self._nearness()
@@ -143,7 +148,6 @@ class GtspModel:
         self.adj: list[np.ndarray] | None = None
         if self.sparse_graph and os.environ.get(NEAR_MOVES_ENV, "1") != "0":
             self.adj = [np.flatnonzero(row) for row in joined]
-            self._joined = joined  # cluster × cluster: an arc either way (else every member arc is missing)
             self._pairs = np.nonzero(np.triu(joined | joined.T, 1))  # each joined pair once
         #: whether re-opts after a few moves re-pick only the members near them (``reopt_near``)
         self.windowed = self.adj is not None and os.environ.get(WINDOW_ENV, "1") != "0"
@@ -371,7 +375,7 @@ class GtspModel:
             i, j = i[keep], j[keep]
             nxt = np.roll(t, -1)
             out = self.c[t, nxt]
-            delta = self._joined_costs(t[i], t[j]) + self._joined_costs(nxt[i], nxt[j]) - out[i] - out[j]
+            delta = self.c[t[i], t[j]] + self.c[nxt[i], nxt[j]] - out[i] - out[j]
             if self.directed:  # reversing t[i+1..j] turns its inner arcs round
                 pre = np.r_[0.0, np.cumsum(self.c[nxt, t] - out)]
                 delta = delta + pre[j] - pre[i + 1]
@@ -383,15 +387,6 @@ class GtspModel:
             a, b = int(i[best]), int(j[best])
             t[a + 1 : b + 1] = t[a + 1 : b + 1][::-1].copy()
         return t
-
-    def _joined_costs(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """c[a, b] for node arrays of a sparse cluster graph: most pairs lie in clusters with no arc
-        between them, so only the others are looked up (the sparse lookup is the search's cost)."""
-        out = np.full(len(a), self.big)
-        on = self._joined[self.cluster_of[a], self.cluster_of[b]]
-        if on.any():
-            out[on] = self.c[a[on], b[on]]
-        return out
 
     def moving(self, nodes: np.ndarray, stop: Callable[[], bool], rng: random.Random,
                which: list[int] | None = None) -> np.ndarray:
