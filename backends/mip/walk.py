@@ -15,8 +15,10 @@ Open walks get one extra model node d (not a viewpoint: it may not be revisited)
 allowed first and last nodes with degree exactly 2, so the circuit runs d, first, …, last, d
 (x = 2 on one d–v edge: the walk begins and ends at v). Directed walks are left to the closure reduction (``MipBackend.encodes``).
 
-Connectivity cuts: the LP relaxation is cut with Stoer–Wagner min cuts until no cut below 2 is
-left, then each integer optimum's components get a cut each, until it is connected.
+Connectivity cuts: the LP relaxation is cut until no cut below 2 is found — the support graph's
+components while it has several, then Stoer–Wagner on the shrunk support (``lp_cut_sets``; every
+set checked against the point, so each round changes the LP) — then each integer optimum's
+components get a cut each, until it is connected.
 """
 
 from __future__ import annotations
@@ -93,12 +95,13 @@ def connectivity_cut(model: WalkModel, nodes) -> tuple[np.ndarray, np.ndarray, f
     return crossing, np.ones(len(crossing)), 2.0, np.inf
 
 
-def components(model: WalkModel, x: np.ndarray) -> list[list[int]]:
-    """The connected pieces of the chosen edges (every model node is in one)."""
+def components(model: WalkModel, x: np.ndarray, above: float = 0.5) -> list[list[int]]:
+    """The connected pieces of the edges with x above ``above`` (every model node is in one):
+    an integer point's chosen edges, or an LP point's support."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    on = np.flatnonzero(np.asarray(x[: len(model.edge_tails)]) > 0.5)
+    on = np.flatnonzero(np.asarray(x[: len(model.edge_tails)]) > above)
     nn = model.form.num_nodes
     graph = coo_matrix((np.ones(len(on)), (model.edge_tails[on], model.edge_heads[on])), shape=(nn, nn))
     count, label = connected_components(graph, directed=False)
@@ -185,8 +188,17 @@ def evaluate_walk(model: WalkModel, plan: Plan) -> Evaluation:
     return Evaluation(float(np.dot(f.col_cost, x)), ok)
 
 
-#: Above this many model nodes the LP is cut by connected components only (Stoer–Wagner is n³).
-MIN_CUT_NODES = 300
+#: An LP value above this puts an edge in the support graph.
+SUPPORT_EPS = 1e-6
+
+
+def lp_cut_sets(model: WalkModel, x: np.ndarray, deadline: float | None) -> list[list[int]]:
+    """Node sets whose connectivity cut the LP point ``x`` violates: the support's components
+    (crossed 0 times), else the shrunk graph's Stoer–Wagner phases (model.fractional_cut_sets)."""
+    pieces = components(model, x, SUPPORT_EPS)
+    if len(pieces) > 1:
+        return pieces
+    return fractional_cut_sets(model.form, x, deadline=deadline)
 
 
 def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, list[int] | None, float | None, dict]:
@@ -197,6 +209,7 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     """
     import highspy
 
+    from .cutpool import add_rows
     from .solvers import _run_checked, highs_model
 
     MS = highspy.HighsModelStatus
@@ -209,15 +222,16 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     start = values_of(model, first) if first is not None else None
     best, best_cost = (first, float(np.dot(model.form.col_cost, start))) if start is not None else (None, np.inf)
     h = highs_model(model.form)
-    cuts = rounds = 0
+    cuts = rounds = lp_rounds = 0
     bound = -np.inf
 
     def info(**extra) -> dict:
-        return {"cuts": cuts, "rounds": rounds, "first_walk_cost": None if first is None else best_cost, **extra}
+        return {"cuts": cuts, "lp_rounds": lp_rounds, "rounds": rounds, "first_walk_cost": None if first is None else best_cost, **extra}
 
-    def add(cut) -> None:
-        index, value, lo, hi = cut
-        h.addRow(lo, highspy.kHighsInf if np.isinf(hi) else hi, len(index), index.astype(np.int32), value)
+    def add(sets) -> None:  # one call: HiGHS takes ~0.4 ms a row one by one at 1,000 nodes
+        nonlocal cuts
+        add_rows(h, [connectivity_cut(model, s) for s in sets])
+        cuts += len(sets)
 
     def out_of_time() -> bool:
         if deadline is None:
@@ -235,22 +249,15 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     h.setOptionValue("solve_relaxation", True)
     while not stop() and not out_of_time():
         h.run()
+        lp_rounds += 1
         if h.getModelStatus() != MS.kOptimal:
             break
         x = np.asarray(h.getSolution().col_value)
         bound = max(bound, float(h.getInfo().objective_function_value))
-        pieces = components(model, x)
-        if len(pieces) > 1:
-            sets = pieces
-        elif model.form.num_nodes <= MIN_CUT_NODES:
-            sets = fractional_cut_sets(model.form, x, deadline=deadline)
-        else:
-            sets = []
+        sets = lp_cut_sets(model, x, deadline)
         if not sets:
             break
-        for piece in sets:
-            add(connectivity_cut(model, piece))
-        cuts += len(sets)
+        add(sets)
     h.setOptionValue("solve_relaxation", False)
     while True:
         if stop():
@@ -277,9 +284,7 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
             if status == MS.kOptimal:
                 return "optimal", best, None, info()
             return timed_out("time limit")
-        for piece in pieces:
-            add(connectivity_cut(model, piece))
-        cuts += len(pieces)
+        add(pieces)
 
 
 def with_flow(model: WalkModel) -> WalkModel:

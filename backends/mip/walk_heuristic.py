@@ -1,14 +1,16 @@
-"""A good first walk for the walk MIP: greedy construction, then tour search on a sparse closure.
+"""A good first walk for the walk MIP: greedy construction, then tour search on the closure.
 
 1. Greedy: from the start, a shortest path to the nearest node not yet inspected, until all are.
    One sparse Dijkstra per inspection; it always succeeds when a walk exists.
-2. Improvement: the walk's inspection order is a tour of the shortest-path closure, but the full
-   closure has n² arcs. Its sparse part is enough for local search: each node's ``NEAREST``
-   closest nodes by shortest path, the listed edges and the current order's legs, all costed by
-   shortest-path length. The shared large-instance search (backends/search/large.py: 2-opt,
-   Or-opt, CP-SAT windows) improves the order there; each leg then expands back into its moves.
+2. Improvement: the walk's inspection order is a tour of the shortest-path closure
+   (compiler/reductions/revisit_closure.py: exact up to its MAX_NODES, the near closure above),
+   searched as the ``ortools`` backend searches a walk (backends/search/large.py: chained
+   Lin–Kernighan on the dense closure); each leg then expands back into its moves. A sparse
+   closure of each node's 10 nearest used to stand in for it, searched by windows: on a fan disk
+   meshed to 1,010 viewpoints that first walk was 6 % dearer than the ``ortools`` one.
 
-Memory is O(n · NEAREST) — the distance rows are computed in chunks and cut to the nearest.
+Memory: the closure's n × n distances and predecessors up to MAX_NODES (2,000 nodes: 48 MB), the
+near closure's O(n · NEAREST) arcs above; the MIP itself stays sparse.
 """
 
 from __future__ import annotations
@@ -19,11 +21,11 @@ import numpy as np
 from routec.compiler.instance import Instance
 from routec.compiler.plan import first_visits
 
-#: Closure neighbours kept per node for the local search.
-NEAREST = 10
-#: Share of the MIP's time limit the improvement may use (and a cap without a limit), seconds.
+#: Share of the MIP's time limit the improvement may use (and a cap without a limit), seconds,
+#: and at most this many seconds per node: the search runs to its deadline, and a small walk is
+#: proven by the MIP long before (a 7-node tray spent 5 s of a 20 s limit here).
 IMPROVE_SHARE, IMPROVE_CAP = 0.25, 10.0
-CHUNK = 256
+IMPROVE_PER_NODE = 0.01
 
 
 def first_walk(inst: Instance, deadline: float | None) -> list[int] | None:
@@ -34,7 +36,8 @@ def first_walk(inst: Instance, deadline: float | None) -> list[int] | None:
     if inst.n < 5:
         return walk
     now = time.perf_counter()
-    budget = IMPROVE_CAP if deadline is None else min(IMPROVE_CAP, IMPROVE_SHARE * max(0.0, deadline - now))
+    cap = min(IMPROVE_CAP, IMPROVE_PER_NODE * inst.n)
+    budget = cap if deadline is None else min(cap, IMPROVE_SHARE * max(0.0, deadline - now))
     if budget <= 0.05:
         return walk
     better = improve_walk(inst, walk, now + budget)
@@ -96,48 +99,25 @@ def greedy_walk(inst: Instance) -> list[int] | None:
 
 
 def improve_walk(inst: Instance, walk: list[int], deadline: float) -> list[int] | None:
-    """A cheaper walk with the same rules, from tour search on the sparse closure (or None)."""
-    from scipy.sparse.csgraph import dijkstra
+    """A cheaper walk with the same rules, or None: the walk's inspection order as a tour of the
+    shortest-path closure, searched as the ``ortools`` backend searches a walk's closure."""
+    from routec.compiler.plan import Plan
+    from routec.compiler.reductions.open_to_closed import OpenToClosed
+    from routec.compiler.reductions.revisit_closure import RevisitClosure
 
     from ..search.large import search_route
 
-    n, graph = inst.n, _graph(inst)
+    closure = RevisitClosure()
+    if closure.refusal(inst) is not None:
+        return None
+    reduced, state = closure.apply(inst)
+    tour_inst, ends = (reduced, None) if reduced.closed else OpenToClosed().apply(reduced)
     order = list(first_visits(walk))
-    legs = list(zip(order, order[1:])) + ([(order[-1], order[0])] if inst.closed else [])
-    pairs: dict[tuple[int, int], float] = {}
-    for lo in range(0, n, CHUNK):
-        if time.perf_counter() > deadline:
-            return None
-        rows = np.arange(lo, min(n, lo + CHUNK))
-        dist = dijkstra(graph, indices=rows)
-        dist[np.arange(len(rows)), rows] = np.inf
-        near = np.argsort(dist, axis=1)[:, :NEAREST]
-        for r, v in enumerate(rows):
-            for w in near[r]:
-                if np.isfinite(dist[r, w]):
-                    pairs[(min(v, w), max(v, w))] = float(dist[r, w])
-        for a, b in legs:  # the current order must stay a tour of the sparse closure
-            if lo <= a < lo + CHUNK:
-                pairs[(min(a, b), max(a, b))] = float(dist[a - lo, b])
-    a = np.fromiter((p[0] for p in pairs), np.int64, len(pairs))
-    b = np.fromiter((p[1] for p in pairs), np.int64, len(pairs))
-    c = np.fromiter(pairs.values(), np.float64, len(pairs))
-    sparse = Instance(inst.name, inst.names, inst.closed, np.concatenate([a, b]), np.concatenate([b, a]),
-                      np.concatenate([c, c]), start=inst.start, end=inst.end)
-    from routec.compiler.reductions.open_to_closed import OpenToClosed
-
-    tour_inst, state = (sparse, None) if sparse.closed else OpenToClosed().apply(sparse)
-    initial = order if state is None else [sparse.n, *order] + list(range(sparse.n + 1, tour_inst.n))
+    initial = order if ends is None else [reduced.n, *order] + list(range(reduced.n + 1, tour_inst.n))
     found = search_route(tour_inst, deadline, initial=initial)
     if found.order is None:
         return None
-    from routec.compiler.plan import Plan
-
-    better = found.order if state is None else list(OpenToClosed().invert(Plan.of_route(found.order), state).routes[0])
-    out = [better[0]]
-    steps = list(zip(better, better[1:])) + ([(better[-1], better[0])] if inst.closed else [])
-    for k, (u, v) in enumerate(steps):
-        _, pred = dijkstra(graph, indices=u, return_predecessors=True)
-        leg = _leg(pred, u, v)
-        out.extend(leg[:-1] if inst.closed and k == len(steps) - 1 else leg)
-    return out
+    plan = Plan.of_route(found.order)
+    if ends is not None:
+        plan = OpenToClosed().invert(plan, ends)
+    return list(closure.invert(plan, state).walks[0])
