@@ -86,10 +86,12 @@ def test_the_first_walk_is_near_the_proven_optimum():
 
 @pytest.mark.parametrize("closed", [True, False])
 def test_the_walk_mip_proves_a_random_grid_walk(closed):
-    """Tests that the walk MIP proves a 9 × 9 grid walk with varied costs optimal within its
-    limit, its walk verified and its cost the evaluator's."""
-    inst = grid(9, seed=4, closed=closed)
-    status, walk, _, info = solve_walk(build_walk(inst), 60.0, lambda: False)
+    """Tests that the walk MIP proves a 10 × 10 grid walk with varied costs optimal within its
+    limit, its walk verified. Before lp_cut_sets the LP rounds re-added rows for the components of
+    the edges above 0.5 that the point already met, and this instance stayed in them until the
+    limit (30,223 / 14,070 rows in 30 s, no integer round)."""
+    inst = grid(10, seed=0, closed=closed)
+    status, walk, _, info = solve_walk(build_walk(inst), 30.0, lambda: False)
     assert status == "optimal", info
     assert inst.is_feasible(Plan.of_walk(walk))
-    assert info["lp_rounds"] >= 1 and info["cuts"] >= 1
+    assert info["lp_rounds"] >= 1 and info["rounds"] >= 1
