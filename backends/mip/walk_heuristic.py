@@ -9,8 +9,9 @@
    closure of each node's 10 nearest used to stand in for it, searched by windows: on a fan disk
    meshed to 1,010 viewpoints that first walk was 6 % dearer than the ``ortools`` one.
 
-Memory: the closure's n × n distances and predecessors up to MAX_NODES (2,000 nodes: 48 MB), the
-near closure's O(n · NEAREST) arcs above; the MIP itself stays sparse.
+Memory: the closure's n² arcs and n × n predecessors up to its MAX_NODES (2,000), as for the
+closure backends; the near closure's O(n · NEAREST) arcs above. The MIP itself stays sparse (peaks
+of 450–560 MiB for whole 60 s solves at 1,000 viewpoints, below the previous 600–690: bench/RESULTS.md).
 """
 
 from __future__ import annotations

@@ -70,7 +70,8 @@ class BlockCosts:
         pair_keys, pair_of_arc = np.unique(part[t] * parts + part[h], return_inverse=True)
         cells = width * width
         # each pair's block starts at its index × cells; pairs with no arc read the last block
-        self.start = np.full((parts, parts), len(pair_keys) * cells, np.int64 if len(pair_keys) * cells >= 2**31 else np.int32)
+        last = len(pair_keys) * cells
+        self.start = np.full((parts, parts), last, np.int32 if last < 2**31 else np.int64)
         self.start[pair_keys // parts, pair_keys % parts] = np.arange(len(pair_keys)) * cells
         self.blocks = np.full((len(pair_keys) + 1) * cells, float(missing))
         self.blocks[pair_of_arc.ravel() * cells + pos[t] * width + pos[h]] = values
