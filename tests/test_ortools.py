@@ -95,7 +95,13 @@ def test_routes_are_valid_and_never_beat_the_optimum(inst):
 
 
 def test_finds_the_optimum_on_tiny_instances():
-    """Tests that with a short time limit all of 20 feasible tiny instances are solved optimally."""
+    """Tests that with a short time limit all of 20 feasible tiny instances are solved optimally.
+
+    One closed 7-node solve first, unchecked: the first in a process pays the lazy imports and the
+    start-up of the routing solver and CP-SAT's neighbourhood search inside its 0.1 s (run alone,
+    this test failed 19 / 20 on every commit tried: its first instance, 7 nodes, closed)."""
+    solve(make(7, [(a, b, 1.0 + a + b) for a in range(7) for b in range(a + 1, 7)], closed=True), "ortools",
+          time_limit=FAST)
     rng = np.random.default_rng(7)
     hits = total = 0
     while total < 20:

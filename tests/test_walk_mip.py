@@ -95,3 +95,22 @@ def test_the_walk_mip_proves_a_random_grid_walk(closed):
     assert status == "optimal", info
     assert inst.is_feasible(Plan.of_walk(walk))
     assert info["lp_rounds"] >= 1 and info["rounds"] >= 1
+
+
+def test_ctrl_c_during_the_first_walk_prints_a_verified_walk(tmp_path):
+    """Tests that Ctrl-C while the walk MIP's first walk is being searched (a 900-viewpoint walk:
+    9 s of search at a 120 s limit) stops within seconds with a verified walk, exit 130 — the
+    search is handed the solve's stop (it used to run to its own deadline)."""
+    import subprocess
+    import sys
+
+    from interrupting import interrupt_solve
+
+    path = tmp_path / "walk900.route"
+    subprocess.run([sys.executable, "-m", "routec", "generate", "panel", "--nodes", "900", "--edges", "2250",
+                    "--seed", "1", "-o", str(path)], check=True)
+    path.write_text(path.read_text().replace("route open\n", "route open\nrevisit allowed\n", 1))
+    run = interrupt_solve(path, "mip:highs", after_s=4, time_limit=120)
+    assert run.returncode == 130 and "Traceback" not in run.stderr
+    assert run.data["status"] == "feasible" and run.data["interrupted"] and run.data["walk"]
+    assert run.seconds_to_stop < 4

@@ -218,7 +218,7 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     inst = model.form.instance
     if inst.n == 1:
         return "optimal", [0], 0.0, {}
-    first = first_walk(inst, deadline)
+    first = first_walk(inst, deadline, stop)
     start = values_of(model, first) if first is not None else None
     best, best_cost = (first, float(np.dot(model.form.col_cost, start))) if start is not None else (None, np.inf)
     h = highs_model(model.form)

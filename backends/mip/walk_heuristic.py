@@ -29,8 +29,9 @@ IMPROVE_SHARE, IMPROVE_CAP = 0.25, 10.0
 IMPROVE_PER_NODE = 0.01
 
 
-def first_walk(inst: Instance, deadline: float | None) -> list[int] | None:
-    """A verified walk of ``inst`` (symmetric, revisits allowed), or None when none exists."""
+def first_walk(inst: Instance, deadline: float | None, stop=None) -> list[int] | None:
+    """A verified walk of ``inst`` (symmetric, revisits allowed), or None when none exists;
+    ``stop()`` (Ctrl-C) ends the improvement early."""
     walk = greedy_walk(inst)
     if walk is None or not inst.is_feasible(_plan(walk)):  # verified, or no first walk at all
         return None
@@ -41,7 +42,7 @@ def first_walk(inst: Instance, deadline: float | None) -> list[int] | None:
     budget = cap if deadline is None else min(cap, IMPROVE_SHARE * max(0.0, deadline - now))
     if budget <= 0.05:
         return walk
-    better = improve_walk(inst, walk, now + budget)
+    better = improve_walk(inst, walk, now + budget, stop)
     if better is not None and inst.is_feasible(_plan(better)) and inst.cost(_plan(better)) < inst.cost(_plan(walk)):
         return better
     return walk
@@ -99,7 +100,7 @@ def greedy_walk(inst: Instance) -> list[int] | None:
     return walk
 
 
-def improve_walk(inst: Instance, walk: list[int], deadline: float) -> list[int] | None:
+def improve_walk(inst: Instance, walk: list[int], deadline: float, stop=None) -> list[int] | None:
     """A cheaper walk with the same rules, or None: the walk's inspection order as a tour of the
     shortest-path closure, searched as the ``ortools`` backend searches a walk's closure."""
     from routec.compiler.plan import Plan
@@ -115,7 +116,7 @@ def improve_walk(inst: Instance, walk: list[int], deadline: float) -> list[int] 
     tour_inst, ends = (reduced, None) if reduced.closed else OpenToClosed().apply(reduced)
     order = list(first_visits(walk))
     initial = order if ends is None else [reduced.n, *order] + list(range(reduced.n + 1, tour_inst.n))
-    found = search_route(tour_inst, deadline, initial=initial)
+    found = search_route(tour_inst, deadline, stop=stop, initial=initial)
     if found.order is None:
         return None
     plan = Plan.of_route(found.order)
