@@ -31,7 +31,7 @@ from routec.compiler.backend import Evaluation
 from routec.compiler.instance import Instance
 from routec.compiler.plan import Plan, first_visits
 
-from .model import Formulation, fractional_cut_sets
+from .model import Formulation, fractional_cut_sets, support_components
 from .walk_heuristic import first_walk
 
 TOL = 1e-7
@@ -95,13 +95,12 @@ def connectivity_cut(model: WalkModel, nodes) -> tuple[np.ndarray, np.ndarray, f
     return crossing, np.ones(len(crossing)), 2.0, np.inf
 
 
-def components(model: WalkModel, x: np.ndarray, above: float = 0.5) -> list[list[int]]:
-    """The connected pieces of the edges with x above ``above`` (every model node is in one):
-    an integer point's chosen edges, or an LP point's support."""
+def components(model: WalkModel, x: np.ndarray) -> list[list[int]]:
+    """The connected pieces of the chosen edges (every model node is in one)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    on = np.flatnonzero(np.asarray(x[: len(model.edge_tails)]) > above)
+    on = np.flatnonzero(np.asarray(x[: len(model.edge_tails)]) > 0.5)
     nn = model.form.num_nodes
     graph = coo_matrix((np.ones(len(on)), (model.edge_tails[on], model.edge_heads[on])), shape=(nn, nn))
     count, label = connected_components(graph, directed=False)
@@ -188,16 +187,13 @@ def evaluate_walk(model: WalkModel, plan: Plan) -> Evaluation:
     return Evaluation(float(np.dot(f.col_cost, x)), ok)
 
 
-#: An LP value above this puts an edge in the support graph.
-SUPPORT_EPS = 1e-6
-
-
 def lp_cut_sets(model: WalkModel, x: np.ndarray, deadline: float | None) -> list[list[int]]:
-    """Node sets whose connectivity cut the LP point ``x`` violates: the support's components
-    (crossed 0 times), else the shrunk graph's Stoer–Wagner phases (model.fractional_cut_sets)."""
-    pieces = components(model, x, SUPPORT_EPS)
+    """Node sets whose connectivity cut the LP point ``x`` violates: every component of the support
+    (crossed 0 times), else the tours' separation (model.fractional_cut_sets: the shrunk graph's
+    Stoer–Wagner phases, every set checked against ``x``; it would stop at 50 components)."""
+    pieces = support_components(model.form, x)
     if len(pieces) > 1:
-        return pieces
+        return [p.tolist() for p in pieces]
     return fractional_cut_sets(model.form, x, deadline=deadline)
 
 
