@@ -58,7 +58,6 @@ class BlockCosts:
     def __init__(self, size: int, tails: np.ndarray, heads: np.ndarray, costs: np.ndarray, missing: float,
                  part: np.ndarray) -> None:
         keys, values = _cheapest_arcs(size, tails, heads, costs)
-        self.keys, self.values = keys, values  # the arcs themselves, as SparseCosts holds them
         part = np.asarray(part, np.int64)
         parts = int(part.max()) + 1 if len(part) else 1
         counts = np.bincount(part, minlength=parts)

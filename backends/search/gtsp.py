@@ -22,7 +22,8 @@ neighbour moves: a cluster's places are the edges with an end in a cluster joine
 pairs those whose new edge joins two joined clusters — every move without a missing arc is among
 them — and after the first round of an ``improve`` only the clusters whose tour neighbours changed
 move again, and re-opt re-picks only the members near them (``reopt_near``). At 1,000 patches × 6
-poses that is ~90× more ruin-and-recreate steps a second (ico4: 1,390 against 15 in 20 s).
+poses that is ~180× more ruin-and-recreate steps a second (ico4: 2,680–2,900 against 15 in 20 s,
+with the block costs of costs.py).
 
 Every rule of a groups instance becomes the one model: a cluster per group and one per node in no
 group; a fixed start or end narrows its cluster to that node; an open route gets a dummy cluster
@@ -138,7 +139,7 @@ class GtspModel:
         self.directed = not np.array_equal(self.c[h, t], self.c[t, h])  # the dummy's links may be one-way (fixed ends)
         self.closed, self.start = inst.closed, inst.start
         self._blocks: dict[tuple[int, int], np.ndarray] = {}
-        self.near = self._nearness()
+        self.near = self._nearness(t, h, cost)
         self.eps = GAIN_EPS * max(1.0, top)
         joined = self.near < self.big
         #: a meshed part's patches, each joined to its few neighbours (``sparse_clusters``)
@@ -163,16 +164,14 @@ class GtspModel:
         return (np.concatenate([t, np.full(len(firsts), n), lasts]), np.concatenate([h, firsts, np.full(len(lasts), n)]),
                 np.concatenate([np.asarray(c, float), np.zeros(len(firsts) + len(lasts))]))
 
-    def _nearness(self) -> np.ndarray:
+    def _nearness(self, t: np.ndarray, h: np.ndarray, cost: np.ndarray) -> np.ndarray:
         """Cluster × cluster: the cheapest arc either way between them (``big`` when none), for the
-        "related" ruin; from the arcs alone when the costs are sparse."""
+        "related" ruin; from the arcs (t, h, cost) alone when the costs are sparse."""
         if self.sparse:
-            keys = self.c.keys
-            t, h = keys // self.c.size, keys % self.c.size
             ct, ch = self.cluster_of[t], self.cluster_of[h]
             on = (ct >= 0) & (ch >= 0)
             least = np.full((self.k, self.k), self.big)
-            np.minimum.at(least, (ct[on], ch[on]), self.c.values[on])
+            np.minimum.at(least, (ct[on], ch[on]), np.asarray(cost, float)[on])
         else:
             perm = np.concatenate(self.members)  # nodes a fixed end ruled out are in no cluster
             starts = np.cumsum(np.r_[0, self.sizes[:-1]])
