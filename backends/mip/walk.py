@@ -17,8 +17,8 @@ allowed first and last nodes with degree exactly 2, so the circuit runs d, first
 
 Connectivity cuts: the LP relaxation is cut until no cut below 2 is found — the support graph's
 components while it has several, then Stoer–Wagner on the shrunk support (``lp_cut_sets``; every
-set checked against the point, so each round changes the LP) — then each integer optimum's
-components get a cut each, until it is connected.
+set checked against the point, so each round changes the LP), then combs (walk_combs.py) until
+they tail off — then each integer optimum's components get a cut each, until it is connected.
 """
 
 from __future__ import annotations
@@ -28,13 +28,18 @@ from dataclasses import dataclass
 
 import numpy as np
 from routec.compiler.backend import Evaluation
-from routec.compiler.instance import Instance
+from routec.compiler.instance import COST_ATOL, COST_RTOL, Instance
 from routec.compiler.plan import Plan, first_visits
 
 from .model import Formulation, fractional_cut_sets, support_components
+from .walk_combs import comb_cuts
 from .walk_heuristic import first_walk
 
 TOL = 1e-7
+#: The LP's comb rounds stop once ``TAIL_ROUNDS`` of them lifted the bound by less than ``TAIL_RISE``
+#: (relative), as the tours' root loop (branch_cut.py).
+TAIL_ROUNDS = 10
+TAIL_RISE = 1e-6
 
 
 @dataclass
@@ -197,6 +202,13 @@ def lp_cut_sets(model: WalkModel, x: np.ndarray, deadline: float | None) -> list
     return fractional_cut_sets(model.form, x, deadline=deadline)
 
 
+def _tailing_off(history: list[float]) -> bool:
+    """The LP bound rose by less than ``TAIL_RISE`` (relative) over the last ``TAIL_ROUNDS`` rounds."""
+    if len(history) <= TAIL_ROUNDS:
+        return False
+    return history[-1] - history[-1 - TAIL_ROUNDS] <= TAIL_RISE * max(1.0, abs(history[-1]))
+
+
 def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, list[int] | None, float | None, dict]:
     """(status, walk or None, bound, info) with HiGHS: LP cut rounds, then integer cut rounds.
 
@@ -218,11 +230,12 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     start = values_of(model, first) if first is not None else None
     best, best_cost = (first, float(np.dot(model.form.col_cost, start))) if start is not None else (None, np.inf)
     h = highs_model(model.form)
-    cuts = rounds = lp_rounds = 0
+    cuts = combs = rounds = lp_rounds = 0
     bound = -np.inf
 
     def info(**extra) -> dict:
-        return {"cuts": cuts, "lp_rounds": lp_rounds, "rounds": rounds, "first_walk_cost": None if first is None else best_cost, **extra}
+        return {"cuts": cuts, "combs": combs, "lp_rounds": lp_rounds, "rounds": rounds,
+                "first_walk_cost": None if first is None else best_cost, **extra}
 
     def add(sets) -> None:  # one call: HiGHS takes ~0.4 ms a row one by one at 1,000 nodes
         nonlocal cuts
@@ -242,24 +255,58 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
             return "unknown", None, None, info(reason=reason)
         return "feasible", best, (bound if np.isfinite(bound) else None), info(reason=reason)
 
-    h.setOptionValue("solve_relaxation", True)
-    while not stop() and not out_of_time():
-        h.run()
-        lp_rounds += 1
-        if h.getModelStatus() != MS.kOptimal:
-            break
-        x = np.asarray(h.getSolution().col_value)
-        bound = max(bound, float(h.getInfo().objective_function_value))
-        sets = lp_cut_sets(model, x, deadline)
-        if not sets:
-            break
-        add(sets)
-    h.setOptionValue("solve_relaxation", False)
+    def cut_lp() -> None:
+        """LP rounds: connectivity cuts while any is found, then combs until they tail off."""
+        nonlocal bound, combs, lp_rounds
+        h.setOptionValue("solve_relaxation", True)
+        history: list[float] = []
+        while not stop() and not out_of_time():
+            h.run()
+            lp_rounds += 1
+            if h.getModelStatus() != MS.kOptimal:
+                break
+            x = np.asarray(h.getSolution().col_value)
+            value = float(h.getInfo().objective_function_value)
+            bound = max(bound, value)
+            history.append(value)
+            sets = lp_cut_sets(model, x, deadline)
+            if sets:
+                add(sets)
+                continue
+            if _tailing_off(history):
+                break
+            rows = comb_cuts(model.edge_tails, model.edge_heads, model.form.num_nodes, x)
+            if not rows:
+                break
+            add_rows(h, rows)
+            combs += len(rows)
+        h.setOptionValue("solve_relaxation", False)
+
+    met: list[np.ndarray] = []  # every integer point HiGHS meets in a round: its pieces teach too
+
+    def on_point(e) -> None:
+        met.append(np.array(e.data_out.mip_solution))
+
+    h.cbMipSolution += on_point
+    h.cbMipImprovingSolution += on_point
+
+    def pieces_of(x: np.ndarray) -> list[list[int]]:
+        """The pieces of the integer point ``x``; a connected one is kept if it is the cheapest walk."""
+        nonlocal best, best_cost, start
+        pieces = components(model, x)
+        if len(pieces) == 1:
+            cost = float(np.dot(model.form.col_cost, x))
+            if cost < best_cost - 1e-9:
+                best, best_cost, start = walk_of(model, x), cost, np.rint(x)
+        return pieces
+
+    cut_lp()
     while True:
         if stop():
             return timed_out("interrupted")
         if out_of_time():
             return timed_out("time limit")
+        met.clear()
         _run_checked(h, model.form, start)
         rounds += 1
         status = h.getModelStatus()
@@ -271,16 +318,20 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
         if hinfo.primal_solution_status != 2:  # no integer point in time
             return timed_out("time limit")
         x = np.asarray(h.getSolution().col_value)
-        pieces = components(model, x)
+        pieces = pieces_of(x)
         if len(pieces) == 1:
-            walk = walk_of(model, x)
-            cost = float(np.dot(model.form.col_cost, x))
-            if cost < best_cost - 1e-9:
-                best, best_cost = walk, cost
             if status == MS.kOptimal:
                 return "optimal", best, None, info()
             return timed_out("time limit")
-        add(pieces)
+        # Cut the pieces of every point met, not only the round's last: fewer rounds, each of
+        # which restarts HiGHS' branch and bound (as the tours' rounds, solvers.py).
+        new = {frozenset(p): p for p in pieces}
+        for y in met:
+            if len(ps := pieces_of(y)) > 1:
+                new.update((frozenset(p), p) for p in ps)
+        if status == MS.kOptimal and bound >= best_cost - (COST_ATOL + COST_RTOL * abs(best_cost)):
+            return "optimal", best, None, info()  # no point of the relaxation is cheaper than the best walk
+        add(list(new.values()))
 
 
 def with_flow(model: WalkModel) -> WalkModel:
