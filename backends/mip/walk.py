@@ -209,6 +209,55 @@ def _tailing_off(history: list[float]) -> bool:
     return history[-1] - history[-1 - TAIL_ROUNDS] <= TAIL_RISE * max(1.0, abs(history[-1]))
 
 
+@dataclass
+class LpRounds:
+    """What the LP rounds did: the last LP value (a bound), LPs solved, connectivity and comb rows added."""
+
+    bound: float = -np.inf
+    lps: int = 0
+    cuts: int = 0
+    combs: int = 0
+
+
+def cut_lp(h, model: WalkModel, deadline: float | None, stop, combs: bool = True) -> LpRounds:
+    """Cut the LP relaxation of the HiGHS model ``h``: connectivity cuts while any is found, then
+    (with ``combs``) comb cuts until they tail off or none is found. ``h`` is left a MIP."""
+    import highspy
+
+    from .cutpool import add_rows
+
+    done = LpRounds()
+    history: list[float] = []
+    h.setOptionValue("solve_relaxation", True)
+    while not stop():
+        if deadline is not None:
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                break
+            h.setOptionValue("time_limit", left)
+        h.run()
+        done.lps += 1
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            break
+        x = np.asarray(h.getSolution().col_value)
+        done.bound = max(done.bound, float(h.getInfo().objective_function_value))
+        history.append(done.bound)
+        sets = lp_cut_sets(model, x, deadline)
+        if sets:  # one call: HiGHS takes ~0.4 ms a row one by one at 1,000 nodes
+            add_rows(h, [connectivity_cut(model, s) for s in sets])
+            done.cuts += len(sets)
+            continue
+        if not combs or _tailing_off(history):
+            break
+        rows = comb_cuts(model.edge_tails, model.edge_heads, model.form.num_nodes, x)
+        if not rows:
+            break
+        add_rows(h, rows)
+        done.combs += len(rows)
+    h.setOptionValue("solve_relaxation", False)
+    return done
+
+
 def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, list[int] | None, float | None, dict]:
     """(status, walk or None, bound, info) with HiGHS: LP cut rounds, then integer cut rounds.
 
@@ -230,11 +279,12 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     start = values_of(model, first) if first is not None else None
     best, best_cost = (first, float(np.dot(model.form.col_cost, start))) if start is not None else (None, np.inf)
     h = highs_model(model.form)
-    cuts = combs = rounds = lp_rounds = 0
+    lp = LpRounds()
+    cuts = rounds = 0  # the integer rounds'
     bound = -np.inf
 
     def info(**extra) -> dict:
-        return {"cuts": cuts, "combs": combs, "lp_rounds": lp_rounds, "rounds": rounds,
+        return {"cuts": lp.cuts + cuts, "combs": lp.combs, "lp_rounds": lp.lps, "rounds": rounds,
                 "first_walk_cost": None if first is None else best_cost, **extra}
 
     def add(sets) -> None:  # one call: HiGHS takes ~0.4 ms a row one by one at 1,000 nodes
@@ -255,33 +305,6 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
             return "unknown", None, None, info(reason=reason)
         return "feasible", best, (bound if np.isfinite(bound) else None), info(reason=reason)
 
-    def cut_lp() -> None:
-        """LP rounds: connectivity cuts while any is found, then combs until they tail off."""
-        nonlocal bound, combs, lp_rounds
-        h.setOptionValue("solve_relaxation", True)
-        history: list[float] = []
-        while not stop() and not out_of_time():
-            h.run()
-            lp_rounds += 1
-            if h.getModelStatus() != MS.kOptimal:
-                break
-            x = np.asarray(h.getSolution().col_value)
-            value = float(h.getInfo().objective_function_value)
-            bound = max(bound, value)
-            history.append(value)
-            sets = lp_cut_sets(model, x, deadline)
-            if sets:
-                add(sets)
-                continue
-            if _tailing_off(history):
-                break
-            rows = comb_cuts(model.edge_tails, model.edge_heads, model.form.num_nodes, x)
-            if not rows:
-                break
-            add_rows(h, rows)
-            combs += len(rows)
-        h.setOptionValue("solve_relaxation", False)
-
     met: list[np.ndarray] = []  # every integer point HiGHS meets in a round: its pieces teach too
 
     def on_point(e) -> None:
@@ -300,7 +323,8 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
                 best, best_cost, start = walk_of(model, x), cost, np.rint(x)
         return pieces
 
-    cut_lp()
+    lp = cut_lp(h, model, deadline, stop)
+    bound = lp.bound
     while True:
         if stop():
             return timed_out("interrupted")
