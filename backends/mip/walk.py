@@ -202,6 +202,15 @@ def lp_cut_sets(model: WalkModel, x: np.ndarray, deadline: float | None) -> list
     return fractional_cut_sets(model.form, x, deadline=deadline)
 
 
+def add_connectivity_cuts(h, model: WalkModel, sets) -> int:
+    """Add the connectivity cut of every node set to the HiGHS model ``h`` in one call (HiGHS
+    takes ~0.4 ms a row one by one at 1,000 nodes); the count added."""
+    from .cutpool import add_rows
+
+    add_rows(h, [connectivity_cut(model, s) for s in sets])
+    return len(sets)
+
+
 def _tailing_off(history: list[float]) -> bool:
     """The LP bound rose by less than ``TAIL_RISE`` (relative) over the last ``TAIL_ROUNDS`` rounds."""
     if len(history) <= TAIL_ROUNDS:
@@ -243,9 +252,8 @@ def cut_lp(h, model: WalkModel, deadline: float | None, stop, combs: bool = True
         done.bound = max(done.bound, float(h.getInfo().objective_function_value))
         history.append(done.bound)
         sets = lp_cut_sets(model, x, deadline)
-        if sets:  # one call: HiGHS takes ~0.4 ms a row one by one at 1,000 nodes
-            add_rows(h, [connectivity_cut(model, s) for s in sets])
-            done.cuts += len(sets)
+        if sets:
+            done.cuts += add_connectivity_cuts(h, model, sets)
             continue
         if not combs or _tailing_off(history):
             break
@@ -266,7 +274,6 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     """
     import highspy
 
-    from .cutpool import add_rows
     from .solvers import _run_checked, highs_model
 
     MS = highspy.HighsModelStatus
@@ -286,11 +293,6 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     def info(**extra) -> dict:
         return {"cuts": lp.cuts + cuts, "combs": lp.combs, "lp_rounds": lp.lps, "rounds": rounds,
                 "first_walk_cost": None if first is None else best_cost, **extra}
-
-    def add(sets) -> None:  # one call: HiGHS takes ~0.4 ms a row one by one at 1,000 nodes
-        nonlocal cuts
-        add_rows(h, [connectivity_cut(model, s) for s in sets])
-        cuts += len(sets)
 
     def out_of_time() -> bool:
         if deadline is None:
@@ -355,7 +357,7 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
                 new.update((frozenset(p), p) for p in ps)
         if status == MS.kOptimal and bound >= best_cost - (COST_ATOL + COST_RTOL * abs(best_cost)):
             return "optimal", best, None, info()  # no point of the relaxation is cheaper than the best walk
-        add(list(new.values()))
+        cuts += add_connectivity_cuts(h, model, list(new.values()))
 
 
 def with_flow(model: WalkModel) -> WalkModel:
