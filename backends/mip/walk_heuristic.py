@@ -24,9 +24,11 @@ from routec.compiler.plan import first_visits
 
 #: Share of the MIP's time limit the improvement may use (and a cap without a limit), seconds,
 #: and at most this many seconds per node: the search runs to its deadline, and a small walk is
-#: proven by the MIP long before (a 7-node tray spent 5 s of a 20 s limit here).
-IMPROVE_SHARE, IMPROVE_CAP = 0.25, 10.0
-IMPROVE_PER_NODE = 0.01
+#: proven by the MIP long before (a 7-node tray spent 5 s of a 20 s limit here). At 1,000
+#: viewpoints and 60 s, 20 s here instead of 10 s cut the reported gaps by 0.06–0.3 points (fan
+#: disk 0.97 → 0.68 %) at the same bounds: the walk, not HiGHS' bound, was the larger part.
+IMPROVE_SHARE, IMPROVE_CAP = 0.35, 20.0
+IMPROVE_PER_NODE = 0.02
 
 
 def first_walk(inst: Instance, deadline: float | None, stop=None) -> list[int] | None:
