@@ -99,7 +99,7 @@ def test_the_walk_mip_proves_a_random_grid_walk(closed):
 
 def test_ctrl_c_during_the_first_walk_prints_a_verified_walk(tmp_path):
     """Tests that Ctrl-C while the walk MIP's first walk is being searched (a 900-viewpoint walk:
-    9 s of search at a 120 s limit) stops within seconds with a verified walk, exit 130 — the
+    18 s of search at a 120 s limit) stops within seconds with a verified walk, exit 130 — the
     search is handed the solve's stop (it used to run to its own deadline)."""
     import subprocess
     import sys

@@ -211,6 +211,16 @@ def add_connectivity_cuts(h, model: WalkModel, sets) -> int:
     return len(sets)
 
 
+def _out_of_time(h, deadline: float | None) -> bool:
+    """True once ``deadline`` has passed; until then HiGHS' own time limit is set to the time left."""
+    if deadline is None:
+        return False
+    left = deadline - time.perf_counter()
+    if left > 0:
+        h.setOptionValue("time_limit", left)
+    return left <= 0
+
+
 def _tailing_off(history: list[float]) -> bool:
     """The LP bound rose by less than ``TAIL_RISE`` (relative) over the last ``TAIL_ROUNDS`` rounds."""
     if len(history) <= TAIL_ROUNDS:
@@ -238,12 +248,7 @@ def cut_lp(h, model: WalkModel, deadline: float | None, stop, combs: bool = True
     done = LpRounds()
     history: list[float] = []
     h.setOptionValue("solve_relaxation", True)
-    while not stop():
-        if deadline is not None:
-            left = deadline - time.perf_counter()
-            if left <= 0:
-                break
-            h.setOptionValue("time_limit", left)
+    while not stop() and not _out_of_time(h, deadline):
         h.run()
         done.lps += 1
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
@@ -286,21 +291,13 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     start = values_of(model, first) if first is not None else None
     best, best_cost = (first, float(np.dot(model.form.col_cost, start))) if start is not None else (None, np.inf)
     h = highs_model(model.form)
-    lp = LpRounds()
+    lp = cut_lp(h, model, deadline, stop)
+    bound = lp.bound
     cuts = rounds = 0  # the integer rounds'
-    bound = -np.inf
 
     def info(**extra) -> dict:
         return {"cuts": lp.cuts + cuts, "combs": lp.combs, "lp_rounds": lp.lps, "rounds": rounds,
                 "first_walk_cost": None if first is None else best_cost, **extra}
-
-    def out_of_time() -> bool:
-        if deadline is None:
-            return False
-        left = deadline - time.perf_counter()
-        if left > 0:
-            h.setOptionValue("time_limit", left)
-        return left <= 0
 
     def timed_out(reason: str):
         if best is None:
@@ -325,12 +322,10 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
                 best, best_cost, start = walk_of(model, x), cost, np.rint(x)
         return pieces
 
-    lp = cut_lp(h, model, deadline, stop)
-    bound = lp.bound
     while True:
         if stop():
             return timed_out("interrupted")
-        if out_of_time():
+        if _out_of_time(h, deadline):
             return timed_out("time limit")
         met.clear()
         _run_checked(h, model.form, start)
