@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Callable
 
 from routec.compiler.interrupt import stop_requested
@@ -73,3 +74,37 @@ def interrupt_when(h, condition: Callable[[], bool]) -> None:
 def stop_on_request(h) -> None:
     """Ctrl-C (compiler/interrupt.py) stops a running solve of ``h``; its caller reports the best so far."""
     interrupt_when(h, stop_requested)
+
+
+class PollDeadline:
+    """Stops a HiGHS MIP solve at its last interrupt check before ``deadline``.
+
+    HiGHS checks its time limit and the MIP interrupt callback at the same points: between root
+    cut rounds and between nodes. On big models the root rounds run 5–15 s apart (a 2,066-viewpoint
+    walk, HiGHS 1.16), so a solve given 44 s took 58. So at each check this predicts the next one,
+    ``RECENT`` gaps back at the longest, and stops the solve now if that would land past
+    ``deadline``: a solve ends up to one gap early rather than one gap late. The gaps are kept
+    across solves of one model, whose rounds cost alike. ``arm()`` before each solve; ``fired``
+    tells whether it stopped the last one.
+    """
+
+    RECENT = 3
+
+    def __init__(self, h, deadline: float):
+        self.deadline = deadline
+        self.gaps: list[float] = []
+        self.fired = False
+        self._last = time.perf_counter()
+        h.cbMipInterrupt += self._check
+
+    def arm(self) -> None:
+        self.fired = False
+        self._last = time.perf_counter()
+
+    def _check(self, event) -> None:
+        now = time.perf_counter()
+        self.gaps.append(now - self._last)
+        self._last = now
+        if now + max(self.gaps[-self.RECENT:]) > self.deadline:
+            self.fired = True
+            event.interrupt()

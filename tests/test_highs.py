@@ -1,5 +1,6 @@
 """Tests that the shared HiGHS interrupt (backends/highs.py) stops a running MIP: at a deadline
-the solve's own time limit is far from, and at Ctrl-C (the cooperative flag of compiler/interrupt.py)."""
+the solve's own time limit is far from, at Ctrl-C (the cooperative flag of compiler/interrupt.py),
+and at the last interrupt check before a deadline (PollDeadline)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from routec.backends.highs import interrupt_when, new_highs, stop_on_request
+from routec.backends.highs import PollDeadline, interrupt_when, new_highs, stop_on_request
 from routec.compiler.interrupt import interruptible, request_stop
 
 highspy = pytest.importorskip("highspy")
@@ -66,3 +67,50 @@ def test_no_condition_no_interrupt():
     h.run()
     assert h.getModelStatus() == highspy.HighsModelStatus.kOptimal
     assert h.getInfo().objective_function_value == pytest.approx(-7.0)
+
+
+class FakeEvent:
+    def __init__(self):
+        self.interrupted = False
+
+    def interrupt(self):
+        self.interrupted = True
+
+
+def test_poll_deadline_stops_when_the_next_check_would_be_late(monkeypatch):
+    """Tests that PollDeadline interrupts at the check after which the longest of the last three
+    gaps would pass the deadline, and not before: checks at 1, 2, 6 s (gaps 1, 1, 4) for a 10 s
+    deadline go on (6 + 4 = 10 is not past it); the check at 7 s stops (7 + 4 > 10)."""
+    import routec.backends.highs as highs
+
+    now = [0.0]
+    monkeypatch.setattr(highs.time, "perf_counter", lambda: now[0])
+
+    class Hook:
+        def __iadd__(self, fn):
+            self.fn = fn
+            return self
+
+    class FakeHighs:
+        cbMipInterrupt = Hook()
+
+    h = FakeHighs()
+    clock = PollDeadline(h, 10.0)
+    for t, stops in ((1.0, False), (2.0, False), (6.0, False), (7.0, True)):
+        now[0] = t
+        event = FakeEvent()
+        h.cbMipInterrupt.fn(event)
+        assert event.interrupted is stops and clock.fired is stops, t
+    clock.arm()  # a new solve: the gaps carry over, the verdict does not
+    assert clock.fired is False and clock.gaps == [1.0, 1.0, 4.0, 1.0]
+
+
+def test_poll_deadline_interrupts_a_real_mip_at_a_check():
+    """Tests that PollDeadline's interrupt reaches HiGHS: a MIP whose deadline has already come
+    stops at its first MIP check with status Interrupt, though its own time limit is far away."""
+    h = hard_knapsack()
+    t0 = time.perf_counter()
+    clock = PollDeadline(h, t0)
+    h.run()
+    assert h.getModelStatus() == highspy.HighsModelStatus.kInterrupt
+    assert clock.fired and time.perf_counter() - t0 < 10

@@ -91,13 +91,14 @@ class CoreLP:
         gets each integer point it finds, in formulation columns. The LP itself is untouched."""
         import highspy
 
-        from ..highs import stop_on_request
+        from ..highs import PollDeadline, stop_on_request
 
         lp = self.h.getLp()
         lp.integrality_ = [highspy.HighsVarType.kInteger] * lp.num_col_
         m = self._new()
         m.passModel(lp)
         m.setOptionValue("time_limit", max(0.0, until - time.perf_counter()))
+        PollDeadline(m, until)
         stop_on_request(m)
 
         def seen(e) -> None:

@@ -25,7 +25,7 @@ import numpy as np
 from routec.compiler.instance import Instance
 from routec.compiler.interrupt import stop_requested
 
-from ..highs import interrupt_when, new_highs, stop_on_request
+from ..highs import PollDeadline, interrupt_when, new_highs, stop_on_request
 from .groups_cuts import GroupsSeparation
 from .model import fractional_cut_sets, incident_columns, walk_columns
 from .solvers import Outcome
@@ -230,8 +230,10 @@ def solve_groups_highs(inst: Instance, time_limit: float | None = None, max_root
         return Outcome("optimal", [int(first)], 0.0, {"solve_s": 0.0})
     h = new_highs()
     stop_on_request(h)
+    clock = None
     if deadline is not None:  # each solve also gets the time left as its time_limit
         interrupt_when(h, lambda: time.perf_counter() >= deadline)
+        clock = PollDeadline(h, deadline)
     nx, ny = len(m.tails), len(m.grouped)
     h.addVars(nx + ny, np.r_[m.col_lower, m.y_lower], np.r_[np.full(nx, m.x_upper), np.ones(ny)])
     h.changeColsCost(nx + ny, np.arange(nx + ny, dtype=np.int32), np.r_[m.costs, np.zeros(ny)])
@@ -306,6 +308,8 @@ def solve_groups_highs(inst: Instance, time_limit: float | None = None, max_root
             start = m.values(best[0])
             if start is not None:
                 h.setSolution(len(start), np.arange(len(start), dtype=np.int32), start)
+        if clock is not None:
+            clock.arm()
         h.run()
         rounds += 1
         status, info = h.getModelStatus(), h.getInfo()

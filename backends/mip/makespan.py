@@ -184,7 +184,7 @@ def solve_makespan(inst: Instance, start: Plan | None, time_limit: float | None,
     """(kind, best plan, proven lower bound, info): kind is optimal | feasible | infeasible | unknown."""
     import highspy
 
-    from ..highs import stop_on_request
+    from ..highs import PollDeadline, stop_on_request
     from .solvers import highs_model
 
     t0 = time.perf_counter()
@@ -195,6 +195,7 @@ def solve_makespan(inst: Instance, start: Plan | None, time_limit: float | None,
         h.setOptionValue("random_seed", int(seed))
     if time_limit is not None:
         h.setOptionValue("time_limit", max(0.01, float(time_limit)))
+        PollDeadline(h, t0 + max(0.01, float(time_limit)))
     stop_on_request(h)  # Ctrl-C stops the search; the best plan so far is reported
     if start is not None:
         x0 = m.values_of(start)

@@ -17,7 +17,7 @@ from routec.compiler.errors import BackendUnavailable
 from routec.compiler.interrupt import stop_requested
 from routec.compiler.threads import solver_threads
 
-from ..highs import new_highs, stop_on_request
+from ..highs import PollDeadline, new_highs, stop_on_request
 from .combs import blossom_cuts
 from .combs import serves as blossoms_serve
 from .cutpool import CutRows
@@ -92,6 +92,7 @@ def solve_highs(
     if seed is not None:
         h.setOptionValue("random_seed", int(seed))
     stop_on_request(h)
+    clock = PollDeadline(h, deadline) if deadline is not None else None
     seen_subtours: list[list[list[int]]] = []  # the subtours of every integer point met in a round
 
     def on_solution(e) -> None:
@@ -127,6 +128,7 @@ def solve_highs(
             if remaining <= 0:
                 break
             h.setOptionValue("time_limit", remaining)
+            clock.arm()
         _run_checked(h, f, incumbent.values() if incumbent is not None else start)
         rounds += 1
         status = h.getModelStatus()
@@ -137,7 +139,7 @@ def solve_highs(
             bound = max(bound, info.objective_function_value)
         elif np.isfinite(info.mip_dual_bound):
             bound = max(bound, info.mip_dual_bound)
-        if status == MS.kInterrupt:
+        if status == MS.kInterrupt and stop_requested():  # else the clock's last check before the deadline
             reason = "interrupted"
         if info.primal_solution_status != 2:  # no integer-feasible point
             break

@@ -279,6 +279,7 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     """
     import highspy
 
+    from ..highs import PollDeadline, interrupt_when
     from .solvers import _run_checked, highs_model
 
     MS = highspy.HighsModelStatus
@@ -291,6 +292,8 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
     start = values_of(model, first) if first is not None else None
     best, best_cost = (first, float(np.dot(model.form.col_cost, start))) if start is not None else (None, np.inf)
     h = highs_model(model.form)
+    interrupt_when(h, stop)
+    clock = PollDeadline(h, deadline) if deadline is not None else None
     lp = cut_lp(h, model, deadline, stop)
     bound = lp.bound
     cuts = rounds = 0  # the integer rounds'
@@ -328,6 +331,8 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
         if _out_of_time(h, deadline):
             return timed_out("time limit")
         met.clear()
+        if clock is not None:
+            clock.arm()
         _run_checked(h, model.form, start)
         rounds += 1
         status = h.getModelStatus()
@@ -352,6 +357,8 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
                 new.update((frozenset(p), p) for p in ps)
         if status == MS.kOptimal and bound >= best_cost - (COST_ATOL + COST_RTOL * abs(best_cost)):
             return "optimal", best, None, info()  # no point of the relaxation is cheaper than the best walk
+        if status != MS.kOptimal:  # stopped: by Ctrl-C, the time limit or the clock's last check
+            return timed_out("interrupted" if stop() else "time limit")
         cuts += add_connectivity_cuts(h, model, list(new.values()))
 
 
