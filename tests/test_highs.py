@@ -81,7 +81,7 @@ def test_poll_deadline_stops_when_the_next_check_would_be_late(monkeypatch):
     """Tests that PollDeadline interrupts at the check after which the longest of the last three
     gaps would pass the deadline, and not before: checks at 1, 2, 6 s (gaps 1, 1, 4) for a 10 s
     deadline go on (6 + 4 = 10 is not past it); the check at 7 s stops (7 + 4 > 10)."""
-    import routec.backends.highs as highs
+    from routec.backends import highs
 
     now = [0.0]
     monkeypatch.setattr(highs.time, "perf_counter", lambda: now[0])
