@@ -114,3 +114,28 @@ def test_ctrl_c_during_the_first_walk_prints_a_verified_walk(tmp_path):
     assert run.returncode == 130 and "Traceback" not in run.stderr
     assert run.data["status"] == "feasible" and run.data["interrupted"] and run.data["walk"]
     assert run.seconds_to_stop < 4
+
+
+def test_a_stop_during_an_integer_round_stops_highs_inside_it(monkeypatch):
+    """Tests that the solve's stop (Ctrl-C) reaches a running integer round of the walk MIP: the
+    stop comes as HiGHS starts the round, HiGHS ends it at its next check (status Interrupt), and
+    the answer is the first walk, feasible and verified, "interrupted". The rounds used to run to
+    their time limit, deaf to Ctrl-C."""
+    import highspy
+    from routec.backends.mip import solvers
+
+    inst = grid(10, seed=0)
+    stopped = [False]
+    statuses = []
+    original = solvers._run_checked
+
+    def stop_then_run(h, f, start):
+        stopped[0] = True
+        original(h, f, start)
+        statuses.append(h.getModelStatus())
+
+    monkeypatch.setattr(solvers, "_run_checked", stop_then_run)
+    status, walk, _, info = solve_walk(build_walk(inst), 30.0, lambda: stopped[0])
+    assert statuses == [highspy.HighsModelStatus.kInterrupt]
+    assert status == "feasible" and info["reason"] == "interrupted" and info["rounds"] == 1
+    assert inst.is_feasible(Plan.of_walk(walk))

@@ -302,7 +302,8 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
         return {"cuts": lp.cuts + cuts, "combs": lp.combs, "lp_rounds": lp.lps, "rounds": rounds,
                 "first_walk_cost": None if first is None else best_cost, **extra}
 
-    def timed_out(reason: str):
+    def timed_out(reason: str | None = None):
+        reason = reason or ("interrupted" if stop() else "time limit")
         if best is None:
             return "unknown", None, None, info(reason=reason)
         return "feasible", best, (bound if np.isfinite(bound) else None), info(reason=reason)
@@ -342,13 +343,13 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
         if np.isfinite(hinfo.mip_dual_bound):
             bound = max(bound, float(hinfo.mip_dual_bound))
         if hinfo.primal_solution_status != 2:  # no integer point in time
-            return timed_out("time limit")
+            return timed_out()
         x = np.asarray(h.getSolution().col_value)
         pieces = pieces_of(x)
         if len(pieces) == 1:
             if status == MS.kOptimal:
                 return "optimal", best, None, info()
-            return timed_out("time limit")
+            return timed_out()
         # Cut the pieces of every point met, not only the round's last: fewer rounds, each of
         # which restarts HiGHS' branch and bound (as the tours' rounds, solvers.py).
         new = {frozenset(p): p for p in pieces}
@@ -358,7 +359,7 @@ def solve_walk(model: WalkModel, time_limit: float | None, stop) -> tuple[str, l
         if status == MS.kOptimal and bound >= best_cost - (COST_ATOL + COST_RTOL * abs(best_cost)):
             return "optimal", best, None, info()  # no point of the relaxation is cheaper than the best walk
         if status != MS.kOptimal:  # stopped: by Ctrl-C, the time limit or the clock's last check
-            return timed_out("interrupted" if stop() else "time limit")
+            return timed_out()
         cuts += add_connectivity_cuts(h, model, list(new.values()))
 
 
