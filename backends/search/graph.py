@@ -112,6 +112,16 @@ class CycleGraph:
             self._picked[k] = CycleGraph(self.size, self.cost, lists, self.matrix)
         return self._picked[k]
 
+    def alpha_candidates(self, k: int, upper: float, deadline: float) -> CycleGraph | None:
+        """The same graph whose moves try each node's ``k`` alpha-nearest edges (alpha.py), on a
+        complete graph; None without a matrix or when alpha.py finds no spanning 1-tree."""
+        from .alpha import alpha_candidates
+
+        if self.matrix is None:
+            return None
+        lists = alpha_candidates(self.matrix, k, upper, deadline)
+        return None if lists is None else CycleGraph(self.size, self.cost, lists, self.matrix)
+
     def two_cheapest(self) -> list[tuple[float, float]]:
         """Each node's two cheapest edge costs (fewer when it has fewer edges), ascending."""
         if self.matrix is not None:  # complete, so at least three nodes (``_view``)

@@ -60,6 +60,18 @@ def chained_on() -> bool:
     return os.environ.get(CHAINED_ENV, "1") != "0"
 
 
+#: On a complete graph the moves try each node's ALPHA_CANDIDATES alpha-nearest edges (alpha.py)
+#: instead of its CANDIDATES cheapest; the Held–Karp ascent behind them may take ALPHA_SHARE of
+#: the time left. ``ROUTEC_ALPHA=0``: the cheapest edges, as before (the benchmarks' anchor).
+ALPHA_CANDIDATES = 5
+ALPHA_SHARE = 0.1
+ALPHA_ENV = "ROUTEC_ALPHA"
+
+
+def alpha_on() -> bool:
+    return os.environ.get(ALPHA_ENV, "1") != "0"
+
+
 @dataclass
 class LargeSearch:
     order: list[int] | None
@@ -152,12 +164,19 @@ def search_route(
     bound = lower_bound(graph)
     best_cost = graph.tour_cost(tour)
     notes["lower_bound"] = bound
-    if graph.mean_degree() > DENSE_DEGREE:
-        graph = graph.candidates(CANDIDATES)
-        notes["candidate_edges"] = sum(map(len, graph.neighbours)) // 2
 
     def proven(cost: float) -> bool:
         return cost <= bound + 1e-9 * max(1.0, abs(bound))
+
+    if graph.mean_degree() > DENSE_DEGREE:
+        alpha = None
+        if alpha_on() and not proven(best_cost):
+            now = time.perf_counter()
+            alpha = graph.alpha_candidates(ALPHA_CANDIDATES, best_cost, now + ALPHA_SHARE * max(0.0, deadline - now))
+            notes["alpha_s"] = round(time.perf_counter() - now, 3)
+        graph = alpha if alpha is not None else graph.candidates(CANDIDATES)
+        notes["candidates"] = "alpha-nearest" if alpha is not None else "cheapest"
+        notes["candidate_edges"] = sum(map(len, graph.neighbours)) // 2
 
     def report(t: list[int], cost: float) -> None:
         if on_improve is not None:
