@@ -261,6 +261,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", nargs="*", type=int, default=[0, 1], help="ortools seeds of --parts")
     p.add_argument("--ortools-anchor", action="store_true",
                    help="--parts: also run ortools as before the 2-matching start (ROUTEC_MATCHING_START=0), in the same run")
+    p.add_argument("--anchor-env", default=None, metavar="VAR=VALUE",
+                   help="--ortools-anchor: the anchor's environment instead (e.g. ROUTEC_ALPHA=0: cheapest-edge candidates)")
     p.add_argument("--tsplib", action="store_true",
                    help="instead: mip:highs on every ../shared/data/tsplib instance (TSP and ATSP) up to 200 nodes")
     args = p.parse_args(argv)
@@ -323,8 +325,10 @@ def parts_table(args, argv) -> int:
     head = "| part | viewpoints | kind | LKH-3 cost | ortools cost, seeds " + " / ".join(map(str, args.seeds)) + \
         " | ortools / LKH-3 (worst seed) |"
     lines = [head, "|---|---|---|---|---|---|"]
+    anchor_env = dict([args.anchor_env.split("=", 1)]) if args.anchor_env else ANCHOR_ENV
     if args.ortools_anchor:
-        lines = [head + " Pósa start (anchor): cost | anchor / LKH-3 (worst) |", lines[1] + "---|---|"]
+        what = args.anchor_env or "Pósa start"
+        lines = [head + f" {what} (anchor): cost | anchor / LKH-3 (worst) |", lines[1] + "---|---|"]
     worst: list[float] = []
     skipped: list[str] = []
     for target in args.parts:
@@ -346,7 +350,7 @@ def parts_table(args, argv) -> int:
                 worst.append(ratio)
             lines.append(f"| {part.name} | {nodes} | {kind} | {fmt(lkh.get('cost'), 3)} | {now} | {fmt(ratio, 4)} |")
             if args.ortools_anchor:
-                before, before_ratio = seeded_costs(out, args, lkh.get("cost"), ANCHOR_ENV)
+                before, before_ratio = seeded_costs(out, args, lkh.get("cost"), anchor_env)
                 lines[-1] += f" {before} | {fmt(before_ratio, 4)} |"
             print(lines[-1], flush=True)
     summary = (f"worst ortools / LKH-3 over {len(worst)} parts: {max(worst):.4f}" if worst else "no LKH-3 reference")

@@ -63,7 +63,7 @@ def chained_on() -> bool:
 #: On a complete graph the moves try each node's ALPHA_CANDIDATES alpha-nearest edges (alpha.py)
 #: instead of its CANDIDATES cheapest; the Held–Karp ascent behind them may take ALPHA_SHARE of
 #: the time left. ``ROUTEC_ALPHA=0``: the cheapest edges, as before (the benchmarks' anchor).
-ALPHA_CANDIDATES = 5
+ALPHA_CANDIDATES = 8
 ALPHA_SHARE = 0.1
 ALPHA_ENV = "ROUTEC_ALPHA"
 
