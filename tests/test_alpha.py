@@ -57,7 +57,7 @@ def test_path_max_is_the_dearest_edge_on_the_tree_path(n, seed):
         assert g == (max(edges) if edges else -np.inf)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(deadline=None)
 @given(st.integers(5, 8), st.integers(0, 10_000))
 def test_the_ascent_bound_never_exceeds_the_optimal_tour(n, seed):
     """Tests that with every edge in the pool the Held–Karp ascent's bound is a lower bound: at most
@@ -70,7 +70,7 @@ def test_the_ascent_bound_never_exceeds_the_optimal_tour(n, seed):
     assert plain - 1e-9 <= bound <= best + 1e-9
 
 
-@settings(max_examples=30, deadline=None)
+@settings(deadline=None)
 @given(st.integers(5, 9), st.integers(0, 10_000))
 def test_alpha_is_the_growth_of_the_minimum_1_tree_forced_to_take_the_edge(n, seed):
     """Tests alpha against its definition by brute force: for every edge, the cheapest 1-tree that
