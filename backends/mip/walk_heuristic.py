@@ -116,8 +116,13 @@ def improve_walk(inst: Instance, walk: list[int], deadline: float, stop=None) ->
         return None
     reduced, state = closure.apply(inst)
     tour_inst, ends = (reduced, None) if reduced.closed else OpenToClosed().apply(reduced)
-    order = list(first_visits(walk))
-    initial = order if ends is None else [reduced.n, *order] + list(range(reduced.n + 1, tour_inst.n))
+    initial = None
+    if closure.inexact(state) is not None:
+        # The near closure is sparse: the search's own start there may take long or fail. On the
+        # exact closure its greedy-edge tour leads chained LK to walks 0.1–0.2 % cheaper than
+        # this walk's order (bench/RESULTS.md), so it starts from that.
+        order = list(first_visits(walk))
+        initial = order if ends is None else [reduced.n, *order] + list(range(reduced.n + 1, tour_inst.n))
     found = search_route(tour_inst, deadline, stop=stop, initial=initial)
     if found.order is None:
         return None
