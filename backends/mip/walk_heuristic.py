@@ -2,10 +2,12 @@
 
 1. Greedy: from the start, a shortest path to the nearest node not yet inspected, until all are.
    One sparse Dijkstra per inspection; it always succeeds when a walk exists.
-2. Improvement: the walk's inspection order is a tour of the shortest-path closure
-   (compiler/reductions/revisit_closure.py: exact up to its MAX_NODES, the near closure above),
-   searched as the ``ortools`` backend searches a walk (backends/search/large.py: chained
-   Lin–Kernighan on the dense closure); each leg then expands back into its moves. A sparse
+2. Improvement: a tour of the shortest-path closure (compiler/reductions/revisit_closure.py:
+   exact up to its MAX_NODES, the near closure above), searched as the ``ortools`` backend
+   searches a walk (backends/search/large.py: chained Lin–Kernighan on the dense closure, from its
+   own greedy-edge tour; on the sparse near closure from the greedy walk's inspection order);
+   each leg then expands back into its moves. The greedy walk stays the answer if no tour is
+   cheaper. A sparse
    closure of each node's 10 nearest used to stand in for it, searched by windows: on a fan disk
    meshed to 1,010 viewpoints that first walk was 6 % dearer than the ``ortools`` one.
 
