@@ -194,8 +194,9 @@ def solve_makespan(inst: Instance, start: Plan | None, time_limit: float | None,
     if seed is not None:
         h.setOptionValue("random_seed", int(seed))
     if time_limit is not None:
-        h.setOptionValue("time_limit", max(0.01, float(time_limit)))
-        PollDeadline(h, t0 + max(0.01, float(time_limit)))
+        limit = max(0.01, float(time_limit))
+        h.setOptionValue("time_limit", limit)
+        PollDeadline(h, t0 + limit)
     stop_on_request(h)  # Ctrl-C stops the search; the best plan so far is reported
     if start is not None:
         x0 = m.values_of(start)

@@ -31,16 +31,15 @@ PATIENCE = 10
 
 
 def _pool(matrix: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each row's ``k`` cheapest columns, as (tails, heads) with tail < head, no repeats."""
-    size = len(matrix)
-    k = min(k, size - 1)
-    heads = np.argpartition(matrix, k - 1, axis=1)[:, :k]
-    tails = np.repeat(np.arange(size), k)
-    heads = heads.ravel()
-    a, b = np.minimum(tails, heads), np.maximum(tails, heads)
-    keep = a != b
-    keys = np.unique(a[keep] * size + b[keep])
-    return keys // size, keys % size
+    """Each row's ``k`` cheapest columns (graph.py's lists, read in row blocks), as (tails, heads)
+    with tail < head, no repeats."""
+    from .graph import _matrix_candidates
+
+    lists = _matrix_candidates(matrix, k)
+    tails = np.repeat(np.arange(len(lists)), [len(c) for c in lists])
+    heads = np.fromiter((u for c in lists for u in c), np.int64, len(tails))
+    keep = tails < heads  # each pair is in both ends' lists
+    return tails[keep], heads[keep]
 
 
 def _one_tree(size, tails, heads, w):
@@ -108,11 +107,9 @@ def _lifting(size: int, t: np.ndarray, h: np.ndarray, w: np.ndarray, root: int):
 
     g = coo_matrix((np.ones(len(t)), (t, h)), shape=(size, size)).tocsr()
     order, pred = breadth_first_order(g, root, directed=False, return_predecessors=True)
-    weight = {}
-    for a, b, c in zip(t.tolist(), h.tolist(), w.tolist()):
-        weight[(a, b)] = weight[(b, a)] = c
     parent = np.where(pred < 0, root, pred)
-    up_w = np.array([weight[(v, int(parent[v]))] if v != root and pred[v] >= 0 else -np.inf for v in range(size)])
+    up_w = np.full(size, -np.inf)  # the weight of each node's edge to its parent
+    up_w[np.where(pred[t] == h, t, h)] = w
     depth = np.zeros(size, np.int64)
     for v in order[1:]:
         depth[v] = depth[parent[v]] + 1

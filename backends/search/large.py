@@ -11,8 +11,8 @@ cycle is optimal there, and a 2-matching's cycles do not join on 3-regular graph
   (local.py), then CP-SAT re-solves of small windows (windows.py) until the deadline — improving
   moves there need several of the few listed edges at once, which a window finds;
 - on a dense graph (a walk's shortest-path closure, a complete matrix): chained Lin–Kernighan on
-  candidate lists, each node's few alpha-nearest edges (alpha.py; the cheapest edges when the
-  matrix gives none) (lk.py) — every double-bridge kick is feasible
+  candidate lists (lk.py), each node's few alpha-nearest edges (alpha.py; its cheapest edges
+  when the matrix gives none) — every double-bridge kick is feasible
   there, and LK's deep moves are what 2-opt + Or-opt + windows lacked (1.1–3 % above LKH-3 on
   1,000-viewpoint walks before, 0.5–0.8 % with it; bench/RESULTS.md). Windows take any time left
   if no kick is feasible.
@@ -171,7 +171,7 @@ def search_route(
 
     if graph.mean_degree() > DENSE_DEGREE:
         alpha = None
-        if alpha_on() and not proven(best_cost):
+        if alpha_on() and chained_on() and not proven(best_cost):  # ROUTEC_CHAINED_LK=0: the search before both
             now = time.perf_counter()
             alpha = graph.alpha_candidates(ALPHA_CANDIDATES, best_cost, now + ALPHA_SHARE * max(0.0, deadline - now))
             notes["alpha_s"] = round(time.perf_counter() - now, 3)
